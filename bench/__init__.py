@@ -1,0 +1,1 @@
+"""Benchmarks of the tasking library (run as ``python -m bench.<name>``)."""

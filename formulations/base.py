@@ -1,0 +1,39 @@
+"""The one interface every formulation implements."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from formulations.model import MilpModel, ProblemArrays
+
+__all__ = ["Formulation", "Routes"]
+
+Routes = list[list[int]]
+"""Task indices in execution order, one list per robot index."""
+
+
+class Formulation(Protocol):
+    """A mapping from :class:`ProblemArrays` to a MILP and back.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (``"thesis"``, ``"exact"``).
+    """
+
+    name: str
+
+    def build(self, data: ProblemArrays) -> MilpModel:
+        """Build the MILP for ``data``."""
+        ...
+
+    def decode(self, data: ProblemArrays, model: MilpModel, x: NDArray[np.float64]) -> Routes:
+        """Turn a solution vector of ``model`` into routes (task indices per robot)."""
+        ...
+
+    def encode(self, data: ProblemArrays, model: MilpModel, routes: Routes) -> NDArray[np.float64]:
+        """Turn routes into a (possibly partial) solution vector, for MIP starts."""
+        ...

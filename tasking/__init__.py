@@ -1,0 +1,41 @@
+"""Supervised multi-robot task allocation.
+
+The public API: build an :class:`Instance` (or :func:`load_instance`), plan it
+with :func:`solve` or a :class:`Planner`, check the plan with
+:func:`validate`, and run the rolling horizon with :func:`run_mission`.
+Nothing is imported from a solver package until a solve needs it.
+"""
+
+from __future__ import annotations
+
+from tasking.backends import SolveOptions, available_backends, get_backend
+from tasking.instance import Instance, InstanceError, Robot, Task
+from tasking.io import instance_from_dict, instance_to_dict, load_instance, save_instance
+from tasking.mission import MissionResult, MissionStep, run_mission
+from tasking.plan import Evaluation, ModelStats, Plan, Status, evaluate, validate
+from tasking.planner import Planner, solve
+
+__all__ = [
+    "Evaluation",
+    "Instance",
+    "InstanceError",
+    "MissionResult",
+    "MissionStep",
+    "ModelStats",
+    "Plan",
+    "Planner",
+    "Robot",
+    "SolveOptions",
+    "Status",
+    "Task",
+    "available_backends",
+    "evaluate",
+    "get_backend",
+    "instance_from_dict",
+    "instance_to_dict",
+    "load_instance",
+    "run_mission",
+    "save_instance",
+    "solve",
+    "validate",
+]

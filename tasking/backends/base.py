@@ -1,0 +1,126 @@
+"""The small interface every solver backend implements."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from formulations.model import MilpModel
+from tasking.plan import Status
+
+__all__ = ["Backend", "Capabilities", "SolveOptions", "SolverResult", "relative_gap"]
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a backend can do, declared as data (tests are generated from it)."""
+
+    mip: bool = True
+    callbacks: bool = False
+    iis: bool = False
+    mip_start: bool = False
+    presolve_stats: bool = False
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    """Solver-independent options.
+
+    Parameters
+    ----------
+    time_limit : float, optional
+        Wall-clock limit in seconds (``None``: no limit).
+    mip_rel_gap : float
+        Relative optimality gap at which the solver stops.
+    threads : int
+        Solver threads.
+    seed : int
+        Random seed, for reproducible search paths.
+    presolve_stats : bool
+        Also report the model size after presolve (costs one extra presolve).
+    verbose : bool
+        Let the solver print its log.
+    """
+
+    time_limit: float | None = None
+    mip_rel_gap: float = 1e-6
+    threads: int = 1
+    seed: int = 0
+    presolve_stats: bool = True
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        if self.time_limit is not None and not (self.time_limit > 0):
+            raise ValueError(f"time_limit must be > 0 seconds, got {self.time_limit!r}")
+        if not (0 <= self.mip_rel_gap < 1):
+            raise ValueError(f"mip_rel_gap must be in [0, 1), got {self.mip_rel_gap!r}")
+        if self.threads < 1:
+            raise ValueError(f"threads must be >= 1, got {self.threads!r}")
+
+
+@dataclass(frozen=True)
+class SolverResult:
+    """What a backend returns for one model.
+
+    Attributes
+    ----------
+    status : Status
+        Mapped status.
+    x : ndarray or None
+        Best solution vector (``None`` without a feasible one).
+    objective, bound, gap : float
+        Objective of ``x`` (offset included), best bound, relative gap
+        (``nan`` where unknown).
+    solve_seconds : float
+        Wall time inside the solver.
+    message : str
+        The solver's own status text.
+    presolved : tuple of int, optional
+        ``(rows, cols, nnz)`` after presolve.
+    nodes : int, optional
+        Branch-and-bound nodes.
+    iis_rows : tuple of int
+        Rows of an irreducible infeasible subsystem, when infeasible and the
+        backend can compute one.
+    """
+
+    status: Status
+    x: NDArray[np.float64] | None
+    objective: float = math.nan
+    bound: float = math.nan
+    gap: float = math.nan
+    solve_seconds: float = 0.0
+    message: str = ""
+    presolved: tuple[int, int, int] | None = None
+    nodes: int | None = None
+    iis_rows: tuple[int, ...] = ()
+
+
+def relative_gap(objective: float, bound: float) -> float:
+    """``|objective - bound| / max(1, |objective|)`` (``nan`` if either is unknown)."""
+    if not (math.isfinite(objective) and math.isfinite(bound)):
+        return math.nan
+    return abs(objective - bound) / max(1.0, abs(objective))
+
+
+class Backend(Protocol):
+    """A MILP solver behind one small interface.
+
+    Attributes
+    ----------
+    name : str
+        Registry name.
+    capabilities : Capabilities
+        What it supports.
+    """
+
+    name: str
+    capabilities: Capabilities
+
+    def solve(self, model: MilpModel, options: SolveOptions) -> SolverResult:
+        """Solve ``model``; never raises for solver-side failures (status ERROR)."""
+        ...

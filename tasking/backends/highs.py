@@ -1,0 +1,225 @@
+"""HiGHS through highspy (core dependency)."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from formulations.model import MilpModel
+from tasking.backends.base import Capabilities, SolveOptions, SolverResult, relative_gap
+from tasking.plan import Status
+
+__all__ = ["HighsBackend", "write_model"]
+
+_threads_in_use: list[int] = []  # HiGHS's global scheduler keeps its first thread count
+_banner_done: list[bool] = []
+
+
+def _highs() -> Any:
+    """Create a ``Highs`` object, silencing the banner of the process's first one.
+
+    The banner goes to C-level stdout and would corrupt ``--json`` output.
+    """
+    import highspy
+
+    if _banner_done:
+        return highspy.Highs()
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            h = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+    _banner_done.append(True)
+    return h
+
+
+def _lp(model: MilpModel, *, names: bool = False) -> Any:
+    import highspy
+
+    csc = model.A.tocsc()
+    lp = highspy.HighsLp()
+    lp.num_col_ = model.num_cols
+    lp.num_row_ = model.num_rows
+    lp.col_cost_ = model.c
+    lp.col_lower_ = model.col_lo
+    lp.col_upper_ = model.col_hi
+    lp.row_lower_ = model.row_lo
+    lp.row_upper_ = model.row_hi
+    lp.offset_ = model.offset
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.num_col_ = model.num_cols
+    lp.a_matrix_.num_row_ = model.num_rows
+    lp.a_matrix_.start_ = csc.indptr
+    lp.a_matrix_.index_ = csc.indices
+    lp.a_matrix_.value_ = csc.data
+    if model.integrality.any():
+        kint, kcont = highspy.HighsVarType.kInteger, highspy.HighsVarType.kContinuous
+        lp.integrality_ = [kint if t else kcont for t in model.integrality.tolist()]
+    if names:
+        lp.col_names_ = model.col_names()
+        lp.row_names_ = model.row_names()
+    return lp
+
+
+def _new_highs(options: SolveOptions) -> Any:
+    h = _highs()
+    if _threads_in_use and _threads_in_use[-1] != options.threads:
+        h.resetGlobalScheduler(True)
+    _threads_in_use[:] = [options.threads]
+    h.setOptionValue("output_flag", bool(options.verbose))
+    h.setOptionValue("threads", int(options.threads))
+    h.setOptionValue("random_seed", int(options.seed))
+    h.setOptionValue("mip_rel_gap", float(options.mip_rel_gap))
+    if options.time_limit is not None:
+        h.setOptionValue("time_limit", float(options.time_limit))
+    return h
+
+
+def write_model(model: MilpModel, path: str | Path) -> None:
+    """Write ``model`` as MPS or LP (by the file suffix) through HiGHS, with names."""
+    import highspy
+
+    p = Path(path)
+    if p.suffix.lower() not in (".mps", ".lp"):
+        raise ValueError(f"model file {p} must end in .mps or .lp")
+    h = _highs()
+    h.setOptionValue("output_flag", False)
+    h.passModel(_lp(model, names=True))
+    status = h.writeModel(str(p))
+    if status == highspy.HighsStatus.kError:
+        raise OSError(f"HiGHS could not write {p}")
+
+
+class HighsBackend:
+    """MILP solving with HiGHS.
+
+    Attributes
+    ----------
+    name : str
+        ``"highs"``.
+    capabilities : Capabilities
+        MIP, IIS (LP-infeasibility only) and presolve statistics.
+    """
+
+    name = "highs"
+    capabilities = Capabilities(
+        mip=True, callbacks=False, iis=True, mip_start=False, presolve_stats=True
+    )
+
+    def presolved_size(self, model: MilpModel, options: SolveOptions) -> tuple[int, int, int]:
+        """Model size ``(rows, cols, nnz)`` after HiGHS presolve."""
+        import highspy
+
+        h = _new_highs(options)
+        h.passModel(_lp(model))
+        status = h.presolve()
+        if (
+            h.getModelPresolveStatus() == highspy.HighsPresolveStatus.kNotReduced
+            or status == highspy.HighsStatus.kError
+        ):
+            return model.num_rows, model.num_cols, model.nnz
+        plp = h.getPresolvedLp()
+        return int(plp.num_row_), int(plp.num_col_), len(plp.a_matrix_.value_)
+
+    def solve(self, model: MilpModel, options: SolveOptions) -> SolverResult:
+        """Solve ``model`` with HiGHS."""
+        import highspy
+
+        if model.num_cols == 0:  # HiGHS answers "Empty" without a status; decide it here
+            ok = bool(np.all(model.row_lo <= 0.0) and np.all(model.row_hi >= 0.0))
+            status = Status.OPTIMAL if ok else Status.INFEASIBLE
+            return SolverResult(
+                status,
+                np.zeros(0) if ok else None,
+                objective=model.offset if ok else math.nan,
+                bound=model.offset if ok else math.nan,
+                gap=0.0 if ok else math.nan,
+                message="empty model",
+                presolved=(0, 0, 0),
+            )
+        presolved = self.presolved_size(model, options) if options.presolve_stats else None
+        h = _new_highs(options)
+        start = time.perf_counter()
+        try:
+            h.passModel(_lp(model))
+            run_status = h.run()
+        except Exception as exc:  # solver-side failure, reported not raised
+            return SolverResult(
+                Status.ERROR, None, message=f"HiGHS failed: {exc}", presolved=presolved
+            )
+        elapsed = time.perf_counter() - start
+        ms = h.getModelStatus()
+        info = h.getInfo()
+        has_sol = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
+        S = highspy.HighsModelStatus
+        if run_status == highspy.HighsStatus.kError and not has_sol:
+            status = Status.ERROR
+        elif ms == S.kOptimal:
+            status = Status.OPTIMAL
+        elif ms == S.kInfeasible:
+            status = Status.INFEASIBLE
+        elif ms in (S.kUnbounded, S.kUnboundedOrInfeasible):
+            status = Status.UNBOUNDED
+        elif ms in (
+            S.kTimeLimit,
+            S.kIterationLimit,
+            S.kSolutionLimit,
+            S.kInterrupt,
+            S.kObjectiveBound,
+            S.kObjectiveTarget,
+            S.kMemoryLimit,
+        ):
+            status = Status.FEASIBLE if has_sol else Status.NO_SOLUTION
+        else:
+            status = Status.ERROR
+        message = h.modelStatusToString(ms)
+        x = np.asarray(h.getSolution().col_value, dtype=np.float64) if status.has_plan else None
+        objective = float(info.objective_function_value) if x is not None else math.nan
+        if model.integrality.any():
+            bound = float(info.mip_dual_bound)
+            nodes: int | None = int(info.mip_node_count)
+        else:
+            bound = objective if status is Status.OPTIMAL else math.nan
+            nodes = None
+        if not math.isfinite(bound):
+            bound = math.nan
+        iis: tuple[int, ...] = ()
+        if status is Status.INFEASIBLE:
+            iis = self._iis(h)
+        return SolverResult(
+            status=status,
+            x=x,
+            objective=objective,
+            bound=bound,
+            gap=relative_gap(objective, bound),
+            solve_seconds=elapsed,
+            message=message,
+            presolved=presolved,
+            nodes=nodes,
+            iis_rows=iis,
+        )
+
+    @staticmethod
+    def _iis(h: Any) -> tuple[int, ...]:
+        import highspy
+
+        # iis_strategy 0 returns an empty IIS; FromLp | Irreducible finds the LP conflict.
+        h.setOptionValue("iis_strategy", 2 | 4)
+        h.setOptionValue("iis_time_limit", 5.0)
+        try:
+            st, iis = h.getIis()
+        except Exception:  # pragma: no cover - older highspy without IIS
+            return ()
+        if st == highspy.HighsStatus.kError or not getattr(iis, "valid_", False):
+            return ()
+        return tuple(int(r) for r in iis.row_index_)

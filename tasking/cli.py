@@ -1,0 +1,347 @@
+"""Command-line interface (the only module that prints).
+
+Exit codes: 0 a plan was found; 2 the problem is infeasible (the JSON is
+still printed, with an ``explanation``); 3 no plan within the limits or a
+solver error; 1 bad input, with one line naming the problem.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from formulations import FORMULATION_NAMES
+from tasking.backends import BACKENDS, BackendUnavailableError, SolveOptions
+from tasking.instance import Instance, InstanceError
+from tasking.io import load_instance
+from tasking.plan import Plan, Status
+from tasking.planner import Planner
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_NO_PLAN = 0, 1, 2, 3
+
+
+class _InputError(Exception):
+    """Bad user input; reported as one line, exit code 1."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(
+        self, message: str
+    ) -> NoReturn:  # argparse's default exit code 2 means "infeasible" here
+        raise _InputError(message)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not v > 0 or math.isinf(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text}")
+    return v
+
+
+def _horizons(text: str) -> list[int]:
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            if "-" in part:
+                a, b = (int(x) for x in part.split("-", 1))
+                out.extend(range(a, b + 1))
+            else:
+                out.append(int(part))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected horizons like 1-9 or 1,3,5, got {text!r}"
+        ) from None
+    if not out or min(out) < 1:
+        raise argparse.ArgumentTypeError(f"horizons must be integers >= 1, got {text!r}")
+    return out
+
+
+def _add_solver_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--formulation",
+        default="exact",
+        choices=FORMULATION_NAMES,
+        help="MILP formulation (default: exact)",
+    )
+    p.add_argument("--backend", default="highs", choices=sorted(BACKENDS), help="solver backend")
+    p.add_argument(
+        "--time-limit",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="solver time limit per solve, seconds",
+    )
+    p.add_argument("--gap", type=float, default=1e-6, help="relative MIP gap (default 1e-6)")
+    p.add_argument("--threads", type=_positive_int, default=1, help="solver threads (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="solver random seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def _parser() -> _Parser:
+    parser = _Parser(prog="tasking", description="Supervised multi-robot task allocation")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("solve", help="plan one horizon and print the plan")
+    s.add_argument("instance", type=Path)
+    s.add_argument(
+        "--commands",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="JSON list of supervisor commands",
+    )
+    s.add_argument(
+        "--horizon",
+        type=_positive_int,
+        default=None,
+        metavar="P",
+        help="planning horizon (default: the instance's)",
+    )
+    s.add_argument(
+        "--write-model",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="also write the MILP to PATH (.mps or .lp)",
+    )
+    _add_solver_args(s)
+
+    st = sub.add_parser("stats", help="model size per horizon (Table 7.1/7.2 style)")
+    st.add_argument("instance", type=Path)
+    st.add_argument(
+        "--horizons", type=_horizons, default=[1], metavar="RANGE", help="e.g. 1-9 or 1,3,5"
+    )
+    st.add_argument("--formulation", default="thesis", choices=FORMULATION_NAMES)
+    st.add_argument("--backend", default="highs", choices=sorted(BACKENDS))
+    st.add_argument("--json", action="store_true")
+
+    mi = sub.add_parser("mission", help="run the rolling horizon to the end of the mission")
+    mi.add_argument("instance", type=Path)
+    mi.add_argument("--horizon", type=_positive_int, default=None, metavar="P")
+    mi.add_argument(
+        "--commit",
+        type=_positive_int,
+        default=None,
+        metavar="K",
+        help="execute only the first K tasks of each plan (receding horizon)",
+    )
+    mi.add_argument("--commands", type=Path, default=None, metavar="FILE")
+    _add_solver_args(mi)
+    return parser
+
+
+def _load(path: Path) -> Instance:
+    try:
+        return load_instance(path)
+    except InstanceError as exc:
+        text = str(exc)
+        raise _InputError(text if exc.field == str(path) else f"{path}: {text}") from None
+
+
+def _check_commands(path: Path | None) -> None:
+    if path is None:
+        return
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise _InputError(f"--commands {path}: cannot be read ({exc.strerror or exc})") from None
+    except json.JSONDecodeError as exc:
+        raise _InputError(
+            f"--commands {path}: not valid JSON (line {exc.lineno}: {exc.msg})"
+        ) from None
+    if not isinstance(data, list):
+        raise _InputError(f"--commands {path}: must be a JSON list of commands")
+    if data:
+        raise _InputError(
+            f"--commands {path}: supervisor commands are not supported yet; {len(data)} command(s) refused"
+        )
+
+
+def _options(args: argparse.Namespace, *, stats: bool = True) -> SolveOptions:
+    try:
+        return SolveOptions(
+            time_limit=args.time_limit,
+            mip_rel_gap=args.gap,
+            threads=args.threads,
+            seed=args.seed,
+            presolve_stats=stats,
+        )
+    except ValueError as exc:
+        raise _InputError(str(exc)) from None
+
+
+def _planner(args: argparse.Namespace, *, stats: bool = True) -> Planner:
+    try:
+        return Planner(args.formulation, args.backend, _options(args, stats=stats))
+    except BackendUnavailableError as exc:
+        raise _InputError(str(exc)) from None
+
+
+def _fmt(v: float) -> str:
+    return "-" if not math.isfinite(v) else f"{v:.6g}"
+
+
+def _print_plan(plan: Plan, inst: Instance) -> None:
+    print(f"instance {inst.name}: {inst.n} robots, {inst.m} tasks, horizon {plan.horizon}")
+    print(
+        f"status {plan.status.value} ({plan.message}); formulation {plan.formulation}, backend {plan.backend}"
+    )
+    print(f"objective {_fmt(plan.objective)}  bound {_fmt(plan.bound)}  gap {_fmt(plan.gap)}")
+    for rid, route in plan.routes.items():
+        times = ", ".join(f"{t}@{plan.completion_times[t]:.4g}" for t in route)
+        print(f"  {rid}: {times or '(idle)'}")
+    print(f"travel cost {_fmt(plan.travel_cost)}  revenue {_fmt(plan.revenue)}")
+    if plan.model:
+        m = plan.model
+        print(
+            f"model {m.rows} rows x {m.cols} cols, {m.nnz} nonzeros; presolved "
+            f"{m.presolved_rows} x {m.presolved_cols}, {m.presolved_nnz}"
+        )
+    print(f"build {plan.build_seconds:.3f} s, solve {plan.solve_seconds:.3f} s")
+    for line in plan.explanation:
+        print(f"  infeasible: {line}")
+
+
+def _plan_json(plan: Plan) -> dict[str, Any]:
+    out = plan.to_dict()
+    out["model"] = out["model"] or {"rows": 0, "cols": 0, "nnz": 0}
+    return out
+
+
+def _exit_code(status: Status) -> int:
+    if status.has_plan:
+        return EXIT_OK
+    return EXIT_INFEASIBLE if status is Status.INFEASIBLE else EXIT_NO_PLAN
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    inst = _load(args.instance)
+    _check_commands(args.commands)
+    planner = _planner(args)
+    if args.write_model is not None:
+        from tasking.backends.highs import write_model
+
+        try:
+            write_model(planner.build(inst, args.horizon), args.write_model)
+        except (OSError, ValueError) as exc:
+            raise _InputError(f"--write-model: {exc}") from None
+    plan = planner.solve(inst, args.horizon)
+    if args.json:
+        print(json.dumps(_plan_json(plan)))
+    else:
+        _print_plan(plan, inst)
+    return _exit_code(plan.status)
+
+
+def _cmd_stats(args: argparse.Namespace) -> int:
+    inst = _load(args.instance)
+    try:
+        planner = Planner(args.formulation, args.backend)
+    except BackendUnavailableError as exc:
+        raise _InputError(str(exc)) from None
+    from tasking.backends import get_backend
+
+    backend = get_backend(args.backend)
+    presolve = getattr(backend, "presolved_size", None)
+    rows = []
+    for p in args.horizons:
+        model = planner.build(inst, p)
+        pr = presolve(model, SolveOptions()) if presolve else (None, None, None)
+        rows.append(
+            {
+                "horizon": p,
+                "rows": model.num_rows,
+                "cols": model.num_cols,
+                "nnz": model.nnz,
+                "presolved_rows": pr[0],
+                "presolved_cols": pr[1],
+                "presolved_nnz": pr[2],
+            }
+        )
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        print(
+            f"{args.formulation} formulation, instance {inst.name} ({inst.n} robots, {inst.m} tasks)"
+        )
+        head = (
+            "horizon",
+            "rows",
+            "cols",
+            "nnz",
+            "presolved_rows",
+            "presolved_cols",
+            "presolved_nnz",
+        )
+        print("  ".join(f"{h:>14}" for h in head))
+        for r in rows:
+            print("  ".join(f"{r[h] if r[h] is not None else '-':>14}" for h in head))
+    return EXIT_OK
+
+
+def _cmd_mission(args: argparse.Namespace) -> int:
+    from tasking.mission import run_mission
+
+    inst = _load(args.instance)
+    _check_commands(args.commands)
+    planner = _planner(args, stats=False)
+    res = run_mission(inst, planner, horizon=args.horizon, commit=args.commit)
+    if args.json:
+        print(json.dumps(res.to_dict()))
+    else:
+        print(
+            f"mission {inst.name}: horizon {res.horizon}, {len(res.steps)} steps, status {res.status}"
+        )
+        print(
+            f"mission time {res.mission_time:.6g}  travel cost {res.travel_cost:.6g}  "
+            f"calculation {res.calc_seconds:.3f} s"
+        )
+        for s in res.steps:
+            ex = "; ".join(f"{r}: {' '.join(ts) or '-'}" for r, ts in s.executed.items())
+            print(
+                f"  step {s.index} t={s.t_start:.4g}..{s.t_end:.4g} "
+                f"({s.plan.build_seconds + s.plan.solve_seconds:.3f} s): {ex}"
+            )
+        if res.remaining:
+            print(f"  not done: {' '.join(res.remaining)}")
+    if res.status in ("complete", "stalled"):
+        return EXIT_OK
+    return EXIT_INFEASIBLE if res.status == Status.INFEASIBLE.value else EXIT_NO_PLAN
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    try:
+        args = _parser().parse_args(argv)
+        handler = {"solve": _cmd_solve, "stats": _cmd_stats, "mission": _cmd_mission}[args.command]
+        return handler(args)
+    except _InputError as exc:
+        print(f"tasking: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except (InstanceError, ValueError) as exc:
+        print(f"tasking: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""Instance JSON: load, validate and dump.
+
+The schema is documented in the README ("Instance files").  Every problem is
+reported as an :class:`~tasking.instance.InstanceError` naming the field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tasking.instance import Instance, InstanceError, Robot, Task
+
+__all__ = ["instance_from_dict", "instance_to_dict", "load_instance", "save_instance"]
+
+_TOP = {"name", "t_now", "horizon", "penalties", "robots", "tasks", "costs", "times", "meta"}
+_ROBOT = {"id", "type", "location", "speed"}
+_TASK = {"id", "type", "revenue", "t_min", "t_max", "location", "service_time", "hard_deadline"}
+
+
+def _check_keys(obj: Any, allowed: set[str], where: str) -> Mapping[str, Any]:
+    if not isinstance(obj, Mapping):
+        raise InstanceError(where, f"must be an object, got {type(obj).__name__}")
+    extra = sorted(set(obj) - allowed)
+    if extra:
+        raise InstanceError(f"{where}.{extra[0]}" if where else extra[0], "unknown field")
+    return obj
+
+
+def _t_max(value: Any, where: str) -> Any:
+    if value is None or value == "inf":
+        return math.inf
+    return value
+
+
+def instance_from_dict(data: Any) -> Instance:
+    """Build an :class:`Instance` from parsed JSON.
+
+    Raises
+    ------
+    InstanceError
+        On any schema or value problem, naming the field.
+    """
+    top = _check_keys(data, _TOP, "")
+    for key in ("robots", "tasks"):
+        if key not in top:
+            raise InstanceError(key, "is required")
+        if not isinstance(top[key], list):
+            raise InstanceError(key, "must be a list")
+    robots = []
+    for k, r in enumerate(top["robots"]):
+        r = _check_keys(r, _ROBOT, f"robots[{k}]")
+        if "id" not in r:
+            raise InstanceError(f"robots[{k}].id", "is required")
+        robots.append(Robot(**r))
+    tasks = []
+    for k, t in enumerate(top["tasks"]):
+        t = _check_keys(t, _TASK, f"tasks[{k}]")
+        if "id" not in t:
+            raise InstanceError(f"tasks[{k}].id", "is required")
+        fields = dict(t)
+        if "t_max" in fields:
+            fields["t_max"] = _t_max(fields["t_max"], f"tasks[{k}].t_max")
+        tasks.append(Task(**fields))
+    pen = _check_keys(top.get("penalties", {}), {"idle", "late"}, "penalties")
+    kwargs: dict[str, Any] = {}
+    if "idle" in pen:
+        kwargs["alpha_idle"] = pen["idle"]
+    if "late" in pen:
+        kwargs["alpha_late"] = pen["late"]
+    for key in ("costs", "times"):
+        if key in top and top[key] is not None:
+            if not isinstance(top[key], Mapping):
+                raise InstanceError(key, "must be an object mapping robot id to a matrix")
+            kwargs[key] = top[key]
+    if "times" in kwargs and "costs" not in kwargs:
+        raise InstanceError("times", "given without costs")
+    return Instance(
+        robots=tuple(robots),
+        tasks=tuple(tasks),
+        t_now=top.get("t_now", 0.0),
+        horizon=top.get("horizon", 3),
+        name=top.get("name", "instance"),
+        **kwargs,
+    )
+
+
+def load_instance(path: str | Path) -> Instance:
+    """Read an instance JSON file.
+
+    Raises
+    ------
+    InstanceError
+        If the file is missing, is not JSON, or holds invalid data.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InstanceError(str(p), f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InstanceError(str(p), f"is not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    return instance_from_dict(data)
+
+
+def _matrix_json(mat: np.ndarray) -> list[list[float | None]]:
+    return [[None if not math.isfinite(v) else float(v) for v in row] for row in mat.tolist()]
+
+
+def instance_to_dict(inst: Instance) -> dict[str, Any]:
+    """Dump an instance to the JSON schema (explicit matrices, ``null`` for inf)."""
+
+    def opt(obj: Any, attr: str, default: Any) -> dict[str, Any]:
+        v = getattr(obj, attr)
+        return {} if v == default else {attr: list(v) if isinstance(v, tuple) else v}
+
+    robots = [
+        {"id": r.id, "type": r.type, **opt(r, "location", None), **opt(r, "speed", 1.0)}
+        for r in inst.robots
+    ]
+    tasks = []
+    for t in inst.tasks:
+        d: dict[str, Any] = {"id": t.id, "type": t.type, "revenue": t.revenue, "t_min": t.t_min}
+        d["t_max"] = None if math.isinf(t.t_max) else t.t_max
+        d.update(opt(t, "location", None))
+        d.update(opt(t, "service_time", 0.0))
+        d.update(opt(t, "hard_deadline", False))
+        tasks.append(d)
+    out: dict[str, Any] = {
+        "name": inst.name,
+        "t_now": inst.t_now,
+        "horizon": inst.horizon,
+        "penalties": {"idle": inst.alpha_idle, "late": inst.alpha_late},
+        "robots": robots,
+        "tasks": tasks,
+        "costs": {r.id: _matrix_json(inst.costs[i]) for i, r in enumerate(inst.robots)},
+    }
+    if inst.times is not inst.costs and not np.array_equal(inst.times, inst.costs):
+        out["times"] = {r.id: _matrix_json(inst.times[i]) for i, r in enumerate(inst.robots)}
+    return out
+
+
+def save_instance(inst: Instance, path: str | Path) -> None:
+    """Write ``inst`` as JSON to ``path``."""
+    Path(path).write_text(json.dumps(instance_to_dict(inst), indent=1) + "\n", encoding="utf-8")

@@ -1,0 +1,195 @@
+"""Rolling-horizon planning: the "incremental solving" of thesis 7.4.2.
+
+Each step plans the remaining tasks with horizon p, executes the plan (all of
+it, as 7.4.2 does, or only the first ``commit`` tasks of each robot for a
+receding horizon), moves every robot into the configuration of the last task
+it executed and advances the clock.  Steps are synchronous: the next plan is
+made when every robot has finished its part, at the latest completion time of
+the step.  The mission ends when no task remains or a plan assigns none.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from tasking.instance import Instance
+from tasking.plan import Plan, evaluate
+from tasking.planner import Planner
+
+__all__ = ["MissionResult", "MissionStep", "run_mission"]
+
+
+@dataclass(frozen=True)
+class MissionStep:
+    """One planning step of a mission.
+
+    Attributes
+    ----------
+    index : int
+        Step number, from 0.
+    t_start : float
+        Time at which the step was planned.
+    plan : Plan
+        The plan computed for the step.
+    executed : dict of str -> tuple of str
+        The tasks each robot executed from that plan.
+    travel_cost : float
+        Cost of the executed moves.
+    t_end : float
+        Time when the step's executed tasks were all complete.
+    """
+
+    index: int
+    t_start: float
+    plan: Plan
+    executed: dict[str, tuple[str, ...]]
+    travel_cost: float
+    t_end: float
+
+
+@dataclass(frozen=True)
+class MissionResult:
+    """Outcome of a rolling-horizon mission.
+
+    Attributes
+    ----------
+    steps : tuple of MissionStep
+        Every planning step.
+    routes : dict of str -> tuple of str
+        Every robot's executed sequence over the whole mission.
+    mission_time : float
+        Time at which the last executed task completed.
+    travel_cost : float
+        Total cost of all executed moves.
+    calc_seconds : float
+        Total model build and solve time.
+    remaining : tuple of str
+        Tasks left undone (none could be assigned, or a plan failed).
+    horizon : int
+        Planning horizon used.
+    commit : int or None
+        Tasks executed per robot and step (``None``: whole plans).
+    status : str
+        ``"complete"``, ``"stalled"`` (tasks remain that no plan assigns) or
+        the failing plan's status.
+    """
+
+    steps: tuple[MissionStep, ...]
+    routes: dict[str, tuple[str, ...]]
+    mission_time: float
+    travel_cost: float
+    calc_seconds: float
+    remaining: tuple[str, ...]
+    status: str
+    horizon: int = 1
+    commit: int | None = None
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready summary."""
+        return {
+            "status": self.status,
+            "horizon": self.horizon,
+            "commit": self.commit,
+            "mission_time": self.mission_time,
+            "travel_cost": self.travel_cost,
+            "calc_seconds": self.calc_seconds,
+            "routes": {r: list(ts) for r, ts in self.routes.items()},
+            "remaining": list(self.remaining),
+            "steps": [
+                {
+                    "index": s.index,
+                    "t_start": s.t_start,
+                    "t_end": s.t_end,
+                    "status": s.plan.status.value,
+                    "objective": s.plan.objective if math.isfinite(s.plan.objective) else None,
+                    "routes": {r: list(ts) for r, ts in s.plan.routes.items()},
+                    "executed": {r: list(ts) for r, ts in s.executed.items()},
+                    "travel_cost": s.travel_cost,
+                    "model": {
+                        "rows": s.plan.model.rows,
+                        "cols": s.plan.model.cols,
+                        "nnz": s.plan.model.nnz,
+                    }
+                    if s.plan.model
+                    else None,
+                    "calc_seconds": s.plan.build_seconds + s.plan.solve_seconds,
+                }
+                for s in self.steps
+            ],
+        }
+
+
+def run_mission(
+    instance: Instance,
+    planner: Planner | None = None,
+    *,
+    horizon: int | None = None,
+    commit: int | None = None,
+    max_steps: int = 10_000,
+    prepare: Callable[[Instance, int], Instance] | None = None,
+) -> MissionResult:
+    """Run the rolling horizon until no task remains or none can be assigned.
+
+    Parameters
+    ----------
+    instance : Instance
+        The mission at its start.
+    planner : Planner, optional
+        Formulation, backend and options (default: exact on HiGHS).
+    horizon : int, optional
+        Planning horizon p (default ``instance.horizon``).
+    commit : int, optional
+        Execute only the first ``commit`` tasks of each robot's plan
+        (receding horizon); default: the whole plan.
+    max_steps : int
+        Safety cap on the number of steps.
+    prepare : callable, optional
+        ``prepare(instance, step)`` returns the instance to plan at a step;
+        the hook through which supervisor commands will act.
+    """
+    if commit is not None and commit < 1:
+        raise ValueError(f"commit must be >= 1, got {commit}")
+    planner = planner or Planner()
+    p = instance.horizon if horizon is None else horizon
+    current = instance
+    executed_all: dict[str, list[str]] = {r.id: [] for r in instance.robots}
+    steps: list[MissionStep] = []
+    travel = calc = 0.0
+    status = "complete"
+    while current.m and len(steps) < max_steps:
+        to_plan = prepare(current, len(steps)) if prepare else current
+        plan = planner.solve(to_plan, p)
+        calc += plan.build_seconds + plan.solve_seconds
+        if not plan.status.has_plan:
+            steps.append(MissionStep(len(steps), current.t_now, plan, {}, 0.0, current.t_now))
+            status = plan.status.value
+            break
+        executed = {r: ts[:commit] if commit else ts for r, ts in plan.routes.items()}
+        ev = evaluate(current, executed, p)
+        done = [t for ts in executed.values() for t in ts]
+        if not done:
+            steps.append(MissionStep(len(steps), current.t_now, plan, executed, 0.0, current.t_now))
+            status = "stalled"
+            break
+        t_end = max(ev.completion_times.values())
+        steps.append(MissionStep(len(steps), current.t_now, plan, executed, ev.travel_cost, t_end))
+        travel += ev.travel_cost
+        for r, ts in executed.items():
+            executed_all[r].extend(ts)
+        positions = {r: ts[-1] for r, ts in executed.items() if ts}
+        current = current.advance(done, positions, t_end)
+    if current.m and status == "complete":
+        status = "stalled"
+    return MissionResult(
+        steps=tuple(steps),
+        routes={r: tuple(ts) for r, ts in executed_all.items()},
+        mission_time=current.t_now,
+        travel_cost=travel,
+        calc_seconds=calc,
+        remaining=tuple(t.id for t in current.tasks),
+        status=status,
+        horizon=p,
+        commit=commit,
+    )

@@ -1,0 +1,323 @@
+"""Plans, their evaluation from routes alone, and the independent validator.
+
+Schedule semantics (the library's objective; the exact formulation optimises
+exactly this, the brute-force search in the tests enumerates it):
+
+- Robot ``i`` starts in configuration 0 at ``t_now``.  Along its route
+  ``j_1, j_2, ...`` the *arrival* at ``j_k`` is the completion of ``j_{k-1}``
+  (or ``t_now``) plus ``E^i[j_{k-1}, j_k]``; the move costs ``K^i[j_{k-1}, j_k]``.
+- A task cannot complete before ``t_min``: completion ``= max(arrival, t_min)``
+  and the whole wait ``completion - arrival`` is idle time.
+- Lateness is ``max(0, completion - t_max)``.  With ``hard_deadline`` a
+  positive lateness is a violation.
+- An unscheduled task with a finite ``t_max`` is charged the lateness it would
+  have if appended to the cheapest-in-time robot's route: ``min_i`` over robots
+  that can reach it of (end of the robot's route, or ``t_now`` if empty) +
+  ``E^i[last, j]``.  This is the corrected form of (5.18)-(5.24).
+- objective = travel cost + alpha_idle * sum(idle)
+  + alpha_late * (sum(lateness) + sum(estimated lateness)) - revenue of the
+  scheduled tasks.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tasking.instance import Instance
+
+__all__ = [
+    "Evaluation",
+    "ModelStats",
+    "Plan",
+    "Status",
+    "evaluate",
+    "validate",
+]
+
+_TOL = 1e-6
+
+
+class Status(enum.Enum):
+    """Outcome of a solve, shared by every backend."""
+
+    OPTIMAL = "optimal"
+    FEASIBLE = "feasible"  # a plan, stopped at a limit before proving optimality
+    INFEASIBLE = "infeasible"
+    UNBOUNDED = "unbounded"
+    NO_SOLUTION = "no_solution"  # stopped at a limit with no plan
+    ERROR = "error"
+
+    @property
+    def has_plan(self) -> bool:
+        """True when the result carries a feasible plan."""
+        return self in (Status.OPTIMAL, Status.FEASIBLE)
+
+
+@dataclass(frozen=True)
+class ModelStats:
+    """Size of the model handed to the solver, before and after presolve."""
+
+    rows: int
+    cols: int
+    nnz: int
+    presolved_rows: int | None = None
+    presolved_cols: int | None = None
+    presolved_nnz: int | None = None
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Every figure of a set of routes, recomputed from the instance."""
+
+    routes: Mapping[str, tuple[str, ...]]
+    arrival: Mapping[str, float]
+    completion_times: Mapping[str, float]
+    idle: Mapping[str, float]
+    lateness: Mapping[str, float]
+    estimated_lateness: Mapping[str, float]
+    travel_cost: float
+    revenue: float
+    objective: float
+    violations: tuple[str, ...]
+
+    @property
+    def makespan(self) -> float:
+        """Latest completion time (``nan`` when nothing is scheduled)."""
+        return max(self.completion_times.values(), default=math.nan)
+
+
+def evaluate(
+    instance: Instance, routes: Mapping[str, Sequence[str]], horizon: int | None = None
+) -> Evaluation:
+    """Compute all figures of ``routes`` and list what is wrong with them.
+
+    Parameters
+    ----------
+    instance : Instance
+        The problem the routes are for.
+    routes : mapping robot id -> sequence of task ids
+        Execution order per robot; robots may be missing (empty route).
+    horizon : int, optional
+        Most tasks per robot; default ``instance.horizon``.
+    """
+    p = instance.horizon if horizon is None else horizon
+    violations: list[str] = []
+    K, E = instance.costs, instance.times
+    arrival: dict[str, float] = {}
+    completion: dict[str, float] = {}
+    idle: dict[str, float] = {}
+    late: dict[str, float] = {}
+    travel = 0.0
+    seen: dict[str, str] = {}
+    clean: dict[str, tuple[str, ...]] = {}
+    ends: dict[int, tuple[int, float]] = {}  # robot index -> (row of last config, end time)
+    for rid, route in routes.items():
+        try:
+            i = instance.robot_index(rid)
+        except KeyError:
+            violations.append(f"unknown robot {rid!r}")
+            continue
+        route = tuple(route)
+        clean[rid] = route
+        if len(route) > p:
+            violations.append(f"robot {rid} has {len(route)} tasks, more than the horizon p = {p}")
+        row, t = 0, instance.t_now
+        for tid in route:
+            try:
+                j = instance.task_index(tid)
+            except KeyError:
+                violations.append(f"robot {rid}: unknown task {tid!r}")
+                continue
+            if tid in seen:
+                violations.append(f"task {tid} is scheduled twice (robots {seen[tid]} and {rid})")
+                continue
+            seen[tid] = rid
+            k, e = K[i, row, j], E[i, row, j]
+            where = "its start" if row == 0 else f"task {instance.tasks[row - 1].id}"
+            if not (math.isfinite(k) and math.isfinite(e)):
+                violations.append(f"robot {rid} cannot move from {where} to task {tid}")
+                k = e = 0.0
+            task = instance.tasks[j]
+            arr = t + float(e)
+            done = max(arr, task.t_min)
+            arrival[tid], completion[tid] = arr, done
+            idle[tid] = done - arr
+            late[tid] = max(0.0, done - task.t_max)
+            if task.hard_deadline and late[tid] > _TOL:
+                violations.append(
+                    f"task {tid} misses its hard deadline {task.t_max:g} (completes at {done:g})"
+                )
+            travel += float(k)
+            row, t = j + 1, done
+        ends[i] = (row, t)
+    est: dict[str, float] = {}
+    for j, task in enumerate(instance.tasks):
+        if task.id in seen or math.isinf(task.t_max):
+            continue
+        rows = np.array([ends.get(i, (0, instance.t_now))[0] for i in range(instance.n)])
+        starts = np.array([ends.get(i, (0, instance.t_now))[1] for i in range(instance.n)])
+        ok = np.isfinite(E[np.arange(instance.n), rows, j]) & np.isfinite(
+            K[np.arange(instance.n), rows, j]
+        )
+        if ok.any():
+            soonest = float(np.min((starts + E[np.arange(instance.n), rows, j])[ok]))
+            est[task.id] = max(0.0, soonest - task.t_max)
+    revenue = float(sum(instance.tasks[instance.task_index(t)].revenue for t in seen))
+    objective = (
+        travel
+        + instance.alpha_idle * sum(idle.values())
+        + instance.alpha_late * (sum(late.values()) + sum(est.values()))
+        - revenue
+    )
+    return Evaluation(
+        routes=clean,
+        arrival=arrival,
+        completion_times=completion,
+        idle=idle,
+        lateness=late,
+        estimated_lateness=est,
+        travel_cost=travel,
+        revenue=revenue,
+        objective=objective,
+        violations=tuple(violations),
+    )
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The result of planning one horizon.
+
+    Attributes
+    ----------
+    status : Status
+        Solver outcome.
+    routes : mapping robot id -> tuple of task ids
+        Execution order per robot (every robot present, possibly empty).
+    completion_times, idle, lateness : mapping task id -> float
+        Per scheduled task, recomputed from the routes.
+    travel_cost, revenue : float
+        Sum of move costs and of collected revenue.
+    objective : float
+        Objective the solver reported for the plan (``nan`` without a plan).
+    bound : float
+        Best proven lower bound (``nan`` if unknown).
+    gap : float
+        Relative gap ``|objective - bound| / max(1, |objective|)``.
+    horizon : int
+        Planning horizon p used.
+    formulation, backend : str
+        What built and what solved the model.
+    model : ModelStats
+        Model size before and after presolve.
+    build_seconds, solve_seconds : float
+        Time to build the model and to solve it.
+    explanation : tuple of str
+        Why no plan exists, when infeasible (rows named by their labels).
+    message : str
+        Solver's own status text.
+    """
+
+    status: Status
+    routes: Mapping[str, tuple[str, ...]]
+    completion_times: Mapping[str, float] = field(default_factory=dict)
+    idle: Mapping[str, float] = field(default_factory=dict)
+    lateness: Mapping[str, float] = field(default_factory=dict)
+    estimated_lateness: Mapping[str, float] = field(default_factory=dict)
+    travel_cost: float = 0.0
+    revenue: float = 0.0
+    objective: float = math.nan
+    bound: float = math.nan
+    gap: float = math.nan
+    horizon: int = 1
+    formulation: str = ""
+    backend: str = ""
+    model: ModelStats | None = None
+    build_seconds: float = 0.0
+    solve_seconds: float = 0.0
+    explanation: tuple[str, ...] = ()
+    message: str = ""
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary (``inf``/``nan`` become ``None``)."""
+
+        def num(v: float) -> float | None:
+            return None if not math.isfinite(v) else float(v)
+
+        model = self.model
+        return {
+            "status": self.status.value,
+            "objective": num(self.objective),
+            "bound": num(self.bound),
+            "gap": num(self.gap),
+            "routes": {r: list(ts) for r, ts in self.routes.items()},
+            "completion_times": {t: num(v) for t, v in self.completion_times.items()},
+            "idle": {t: num(v) for t, v in self.idle.items()},
+            "lateness": {t: num(v) for t, v in self.lateness.items()},
+            "travel_cost": num(self.travel_cost),
+            "revenue": num(self.revenue),
+            "horizon": self.horizon,
+            "formulation": self.formulation,
+            "backend": self.backend,
+            "model": None
+            if model is None
+            else {
+                "rows": model.rows,
+                "cols": model.cols,
+                "nnz": model.nnz,
+                "presolved_rows": model.presolved_rows,
+                "presolved_cols": model.presolved_cols,
+                "presolved_nnz": model.presolved_nnz,
+            },
+            "build_seconds": self.build_seconds,
+            "solve_seconds": self.solve_seconds,
+            "explanation": list(self.explanation),
+            "message": self.message,
+        }
+
+
+def validate(instance: Instance, plan: Plan, *, rel_tol: float = 1e-6) -> list[str]:
+    """Check a plan against the instance, recomputing every figure from its routes.
+
+    Returns
+    -------
+    list of str
+        Every violation found; empty when the plan is valid.  Checks: unknown
+        ids, a task scheduled twice, more than p tasks on a robot, impossible
+        moves, missed hard deadlines, and any reported figure (completion
+        times, idle, lateness, travel cost, revenue, objective) that does not
+        match the recomputation.
+    """
+    if not plan.status.has_plan:
+        return (
+            []
+            if not any(plan.routes.values())
+            else [f"status {plan.status.value} but routes given"]
+        )
+    ev = evaluate(instance, plan.routes, plan.horizon)
+    out = list(ev.violations)
+
+    def close(a: float, b: float) -> bool:
+        return abs(a - b) <= rel_tol * max(1.0, abs(a), abs(b))
+
+    for name, reported, actual in (
+        ("completion time", plan.completion_times, ev.completion_times),
+        ("idle time", plan.idle, ev.idle),
+        ("lateness", plan.lateness, ev.lateness),
+    ):
+        for tid in sorted(set(reported) | set(actual)):
+            a, b = reported.get(tid), actual.get(tid)
+            if a is None or b is None or not close(a, b):
+                out.append(f"{name} of task {tid}: reported {a}, recomputed {b}")
+    for name, a, b in (
+        ("travel cost", plan.travel_cost, ev.travel_cost),
+        ("revenue", plan.revenue, ev.revenue),
+        ("objective", plan.objective, ev.objective),
+    ):
+        if not close(a, b):
+            out.append(f"{name}: reported {a:.6g}, recomputed {b:.6g}")
+    return out

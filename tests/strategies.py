@@ -1,0 +1,153 @@
+"""Hypothesis strategies that build valid random instances directly.
+
+Every drawn value is already valid (no filtering, no ``assume``): costs are
+integers in ``[1, 20]`` per robot, so matrices are asymmetric and the robots
+heterogeneous; some moves may be impossible (``inf``); revenues are integers
+in ``[0, 40]``.  Instances come with a planning horizon drawn in ``1..4``
+(``Instance.horizon``), which the tests pass on explicitly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import strategies as st
+
+from tasking.instance import Instance, Robot, Task
+
+__all__ = ["instances", "thesis_instances", "time_window_instances"]
+
+COST = st.integers(1, 20)
+
+
+@st.composite
+def _matrix(draw: st.DrawFn, n: int, m: int, *, lo: int = 1, hi: int = 20, impossible: bool = True) -> np.ndarray:
+    """An (n, m+1, m) integer matrix family, optionally with some ``inf`` entries."""
+    size = n * (m + 1) * m
+    values = draw(st.lists(st.integers(lo, hi), min_size=size, max_size=size))
+    arr = np.array(values, dtype=np.float64).reshape(n, m + 1, m)
+    if impossible and size:
+        bad = draw(st.lists(st.integers(0, size - 1), max_size=max(1, size // 3), unique=True))
+        arr.reshape(-1)[bad] = np.inf
+    return arr
+
+
+@st.composite
+def instances(
+    draw: st.DrawFn,
+    *,
+    max_robots: int = 3,
+    max_tasks: int = 7,
+    max_horizon: int = 4,
+    impossible: bool = True,
+    revenue: tuple[int, int] = (0, 40),
+    separate_times: bool | None = None,
+) -> Instance:
+    """Instances without time windows (``t_min = 0``, ``t_max = inf``)."""
+    n = draw(st.integers(1, max_robots))
+    m = draw(st.integers(0, max_tasks))
+    p = draw(st.integers(1, max_horizon))
+    K = draw(_matrix(n, m, impossible=impossible))
+    sep = draw(st.booleans()) if separate_times is None else separate_times
+    E = draw(_matrix(n, m, impossible=False)) if sep else None
+    if E is not None:
+        E[~np.isfinite(K)] = np.inf  # impossible moves stay impossible in time too
+    revs = draw(st.lists(st.integers(*revenue), min_size=m, max_size=m))
+    return Instance(
+        robots=tuple(Robot(f"r{i}") for i in range(n)),
+        tasks=tuple(Task(f"t{j}", revenue=float(revs[j])) for j in range(m)),
+        costs=K,
+        times=E,
+        alpha_idle=float(draw(st.sampled_from([0, 1, 2]))),
+        alpha_late=float(draw(st.sampled_from([0, 5, 50]))),
+        horizon=p,
+        name="random",
+    )
+
+
+@st.composite
+def _task_with_window(draw: st.DrawFn, j: int) -> Task:
+    t_min = draw(st.integers(0, 30))
+    finite = draw(st.booleans())
+    t_max = t_min + draw(st.integers(0, 40)) if finite else math.inf
+    hard = finite and draw(st.booleans())
+    return Task(
+        f"t{j}",
+        revenue=float(draw(st.integers(0, 40))),
+        t_min=float(t_min),
+        t_max=float(t_max),
+        hard_deadline=hard,
+    )
+
+
+@st.composite
+def time_window_instances(
+    draw: st.DrawFn, *, max_robots: int = 3, max_tasks: int = 5, max_horizon: int = 4
+) -> Instance:
+    """Instances with time windows, optional hard deadlines, idle/lateness penalties."""
+    n = draw(st.integers(1, max_robots))
+    m = draw(st.integers(0, max_tasks))
+    p = draw(st.integers(1, max_horizon))
+    K = draw(_matrix(n, m))
+    E = draw(_matrix(n, m, impossible=False)) if draw(st.booleans()) else None
+    if E is not None:
+        # Execution times may also be infinite where costs are finite.
+        extra = draw(_matrix(n, m, impossible=True))
+        E[~np.isfinite(K) | ~np.isfinite(extra)] = np.inf
+    tasks = tuple(draw(_task_with_window(j)) for j in range(m))
+    return Instance(
+        robots=tuple(Robot(f"r{i}") for i in range(n)),
+        tasks=tasks,
+        costs=K,
+        times=E,
+        t_now=float(draw(st.sampled_from([0, 3]))),
+        alpha_idle=float(draw(st.sampled_from([0, 1, 2]))),
+        alpha_late=float(draw(st.sampled_from([0, 5, 50]))),
+        horizon=p,
+        name="random-tw",
+    )
+
+
+@st.composite
+def thesis_instances(draw: st.DrawFn, *, max_robots: int = 3, max_tasks: int = 6, max_horizon: int = 3) -> Instance:
+    """Instances where the thesis's own assumptions hold.
+
+    No time windows, every move possible, positive costs (so a positive
+    diagonal ``K[i, j+1, j]``) and revenues large enough that the thesis's
+    big-M ``t_now + rho n p`` exceeds every completion time
+    (``rho >= 25 > max eta``; completions are at most ``p * 20``).
+    """
+    return draw(
+        instances(
+            max_robots=max_robots,
+            max_tasks=max_tasks,
+            max_horizon=max_horizon,
+            impossible=False,
+            revenue=(25, 60),
+        )
+    )
+
+
+def seeded_instance(seed: int, n: int, m: int, p: int, *, windows: bool = False) -> Instance:
+    """Deterministic instance from a numpy seed (for quick reproducers)."""
+    rng = np.random.default_rng(seed)
+    K = rng.integers(1, 21, (n, m + 1, m)).astype(np.float64)
+    tasks = []
+    for j in range(m):
+        if windows:
+            t_min = float(rng.integers(0, 31))
+            t_max = t_min + float(rng.integers(0, 41)) if rng.random() < 0.5 else math.inf
+            hard = bool(math.isfinite(t_max) and rng.random() < 0.5)
+        else:
+            t_min, t_max, hard = 0.0, math.inf, False
+        tasks.append(Task(f"t{j}", revenue=float(rng.integers(0, 41)), t_min=t_min, t_max=t_max,
+                          hard_deadline=hard))
+    return Instance(
+        robots=tuple(Robot(f"r{i}") for i in range(n)),
+        tasks=tuple(tasks),
+        costs=K,
+        alpha_idle=1.0,
+        alpha_late=5.0,
+        horizon=p,
+    )

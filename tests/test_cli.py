@@ -1,0 +1,142 @@
+import json
+from pathlib import Path
+
+import pytest
+
+from tasking.cli import EXIT_INFEASIBLE, _exit_code, main
+from tasking.io import load_instance
+from tasking.plan import Plan, Status, validate
+
+ROOT = Path(__file__).resolve().parents[1]
+TWO = str(ROOT / "instances" / "two_robots_explicit.json")
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_solve_json_has_the_documented_keys(capsys):
+    code, out, err = run(capsys, "solve", TWO, "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    for key in ("status", "objective", "routes", "completion_times", "model", "solve_seconds",
+                "backend", "formulation"):
+        assert key in data
+    assert data["status"] == "optimal"
+    assert data["objective"] == pytest.approx(-29.0)
+    assert data["routes"] == {"a": ["t3", "t4"], "b": ["t1", "t2"]}
+    assert set(data["model"]) >= {"rows", "cols", "nnz"}
+    assert data["formulation"] == "exact" and data["backend"] == "highs"
+
+
+def test_solve_json_plan_validates(capsys):
+    code, out, _ = run(capsys, "solve", TWO, "--json", "--horizon", "1")
+    data = json.loads(out)
+    inst = load_instance(TWO)
+    plan = Plan(
+        status=Status(data["status"]),
+        routes={r: tuple(ts) for r, ts in data["routes"].items()},
+        completion_times=data["completion_times"],
+        idle=data["idle"],
+        lateness=data["lateness"],
+        travel_cost=data["travel_cost"],
+        revenue=data["revenue"],
+        objective=data["objective"],
+        horizon=data["horizon"],
+    )
+    assert code == 0 and validate(inst, plan) == []
+    assert data["objective"] == pytest.approx(-16.0)
+
+
+def test_solve_human_output_lists_routes(capsys):
+    code, out, _ = run(capsys, "solve", TWO, "--formulation", "thesis")
+    assert code == 0
+    assert "status optimal" in out and "a:" in out and "b:" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["solve", "missing.json"], "missing.json: cannot be read"),
+        (["solve", "{nan}"], "costs.a[0][1]: is NaN"),
+        (["solve", "{notjson}"], "is not valid JSON"),
+        (["solve", TWO, "--horizon", "0"], "--horizon"),
+        (["solve", TWO, "--time-limit", "-1"], "--time-limit"),
+        (["solve", TWO, "--formulation", "nope"], "--formulation"),
+        (["stats", TWO, "--horizons", "3-x"], "--horizons"),
+        (["mission", TWO, "--commit", "0"], "--commit"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_input_is_one_line_exit_1(capsys, tmp_path, argv, needle):
+    nan = tmp_path / "nan.json"
+    nan.write_text('{"robots": [{"id": "a"}], "tasks": [{"id": "t"}, {"id": "u"}],'
+                   ' "costs": {"a": [[1, NaN], [0, 1], [1, 0]]}}')
+    notjson = tmp_path / "bad.json"
+    notjson.write_text("{robots")
+    argv = [a.format(nan=nan, notjson=notjson) for a in argv]
+    code, out, err = run(capsys, *argv)
+    assert code == 1
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("tasking: error:") and needle in lines[0]
+    assert "Traceback" not in err
+
+
+def test_commands_are_refused_until_supported(capsys, tmp_path):
+    cmds = tmp_path / "cmds.json"
+    cmds.write_text(json.dumps([{"command": "assign", "task": "t1", "robot": "a"}]))
+    code, out, err = run(capsys, "solve", TWO, "--commands", str(cmds))
+    assert code == 1 and "not supported yet" in err and "1 command(s)" in err
+    empty = tmp_path / "none.json"
+    empty.write_text("[]")
+    code, out, err = run(capsys, "solve", TWO, "--commands", str(empty), "--json")
+    assert code == 0 and json.loads(out)["status"] == "optimal"
+    notlist = tmp_path / "obj.json"
+    notlist.write_text("{}")
+    code, _, err = run(capsys, "solve", TWO, "--commands", str(notlist))
+    assert code == 1 and "JSON list" in err
+
+
+def test_stats_json_for_thesis_matches_table_7_1_columns(capsys):
+    code, out, _ = run(capsys, "stats", str(ROOT / "instances" / "two_rooms.json"),
+                       "--formulation", "thesis", "--horizons", "1-3", "--json")
+    assert code == 0
+    rows = json.loads(out)
+    assert [r["horizon"] for r in rows] == [1, 2, 3]
+    assert [r["cols"] for r in rows] == [940, 978, 1016]
+    assert [r["rows"] for r in rows] == [2262, 2952, 3642]
+    for r in rows:
+        assert {"nnz", "presolved_rows", "presolved_cols", "presolved_nnz"} <= set(r)
+        assert 0 < r["presolved_rows"] <= r["rows"]
+
+
+def test_mission_json(capsys):
+    code, out, _ = run(capsys, "mission", TWO, "--horizon", "1", "--json")
+    assert code == 0
+    data = json.loads(out)
+    for key in ("mission_time", "travel_cost", "calc_seconds", "steps", "routes"):
+        assert key in data
+    done = sorted(t for ts in data["routes"].values() for t in ts)
+    assert done == ["t1", "t2", "t3", "t4"]
+    assert len(data["steps"]) == 2 and all("routes" in s for s in data["steps"])
+
+
+def test_write_model_mps_and_lp(capsys, tmp_path):
+    for suffix in (".mps", ".lp"):
+        path = tmp_path / f"model{suffix}"
+        code, _, err = run(capsys, "solve", TWO, "--write-model", str(path), "--json")
+        assert code == 0, err
+        text = path.read_text()
+        assert "f1_i0_b2" in text  # named columns
+    code, _, err = run(capsys, "solve", TWO, "--write-model", str(tmp_path / "m.txt"))
+    assert code == 1 and ".mps or .lp" in err
+
+
+def test_exit_codes():
+    assert _exit_code(Status.OPTIMAL) == 0 and _exit_code(Status.FEASIBLE) == 0
+    assert _exit_code(Status.INFEASIBLE) == EXIT_INFEASIBLE == 2
+    assert _exit_code(Status.NO_SOLUTION) == 3

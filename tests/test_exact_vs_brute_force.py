@@ -1,0 +1,191 @@
+"""The MILP formulations against an exhaustive search over every plan.
+
+The exact formulation's optimum must equal the brute-force optimum of the
+library objective (:func:`tasking.plan.evaluate`) on random instances, with
+and without time windows, and its plans must validate.  The thesis
+formulation is checked where its own assumptions hold (no time windows,
+positive costs, large revenues).  A few hand-built cases pin the semantics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from brute_force import brute_force
+from hypothesis import HealthCheck, given, settings
+from strategies import instances, thesis_instances, time_window_instances
+
+from tasking.backends import SolveOptions
+from tasking.instance import Instance, Robot, Task
+from tasking.plan import Plan, Status, evaluate, validate
+from tasking.planner import solve
+
+OPTIONS = SolveOptions(presolve_stats=False)
+INF = math.inf
+
+PROPERTY = settings(
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+
+
+def approx(x: float) -> object:
+    return pytest.approx(x, rel=1e-6, abs=1e-6)
+
+
+def plan_for(instance: Instance, formulation: str = "exact", horizon: int | None = None) -> Plan:
+    p = instance.horizon if horizon is None else horizon
+    return solve(instance, horizon=p, formulation=formulation, options=OPTIONS)
+
+
+def check_against_brute_force(instance: Instance, formulation: str = "exact") -> Plan:
+    """Solve, validate, and compare with brute force; returns the plan."""
+    p = instance.horizon
+    plan = plan_for(instance, formulation)
+    assert plan.status is Status.OPTIMAL, plan.message
+    assert validate(instance, plan) == []
+    best, best_routes = brute_force(instance, p)
+    got = evaluate(instance, plan.routes, p)
+    assert got.objective == approx(best), (plan.routes, best_routes)
+    assert plan.objective == approx(best), (plan.routes, best_routes)
+    return plan
+
+
+# ---------------------------------------------------------------- properties
+
+
+@settings(PROPERTY, max_examples=150)
+@given(instances())
+def test_exact_equals_brute_force_without_time_windows(instance: Instance) -> None:
+    check_against_brute_force(instance)
+
+
+@settings(PROPERTY, max_examples=200)
+@given(time_window_instances())
+def test_exact_equals_brute_force_with_time_windows(instance: Instance) -> None:
+    check_against_brute_force(instance)
+
+
+@settings(PROPERTY, max_examples=60)
+@given(thesis_instances())
+def test_thesis_equals_brute_force_under_its_assumptions(instance: Instance) -> None:
+    check_against_brute_force(instance, formulation="thesis")
+
+
+# ---------------------------------------------------------------- hand cases
+
+
+def line_instance() -> Instance:
+    robot = Robot("r", location=(0.0, 0.0))
+    tasks = tuple(Task(c, revenue=10.0, location=(float(x), 0.0)) for c, x in (("A", 1), ("B", 2), ("C", 3)))
+    return Instance(robots=(robot,), tasks=tasks, horizon=3)
+
+
+def test_one_robot_three_tasks_on_a_line() -> None:
+    inst = line_instance()
+    plan = check_against_brute_force(inst)
+    assert plan.routes == {"r": ("A", "B", "C")}
+    assert plan.travel_cost == approx(3.0)
+    assert plan.objective == approx(3.0 - 30.0)
+    assert dict(plan.completion_times) == approx({"A": 1.0, "B": 2.0, "C": 3.0})
+
+
+def test_line_with_horizon_two_stops_after_two_tasks() -> None:
+    inst = line_instance()
+    plan = plan_for(inst, horizon=2)
+    assert plan.routes == {"r": ("A", "B")}
+    assert plan.objective == approx(2.0 - 20.0)
+    assert brute_force(inst, 2)[0] == approx(-18.0)
+
+
+def test_waiting_for_t_min_is_charged_in_full() -> None:
+    # A is close but opens at t = 10 (wait 9, idle cost 9); B is far (cost 25).
+    # A: 1 + 9 - 20 = -10;  B: 25 - 20 = -5.
+    tasks = (Task("A", revenue=20.0, t_min=10.0), Task("B", revenue=20.0))
+    K = np.array([[[1.0, 25.0], [INF, 30.0], [30.0, INF]]])
+    inst = Instance(robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=1.0, alpha_late=0.0, horizon=1)
+    plan = check_against_brute_force(inst)
+    assert plan.routes == {"r": ("A",)}
+    assert plan.completion_times["A"] == approx(10.0)
+    assert plan.idle["A"] == approx(9.0)  # t_min - arrival, not half of it
+    assert plan.objective == approx(-10.0)
+
+
+def test_hard_deadline_forces_the_faster_robot() -> None:
+    # slow: cheap (2) but takes 10 > t_max = 5; fast: costs 8, takes 3.
+    task = Task("T", revenue=20.0, t_max=5.0, hard_deadline=True)
+    K = np.array([[[2.0], [INF]], [[8.0], [INF]]])
+    E = np.array([[[10.0], [INF]], [[3.0], [INF]]])
+    robots = (Robot("slow"), Robot("fast"))
+    inst = Instance(robots=robots, tasks=(task,), costs=K, times=E, alpha_late=0.0, horizon=1)
+    plan = check_against_brute_force(inst)
+    assert plan.routes == {"slow": (), "fast": ("T",)}
+    assert plan.objective == approx(8.0 - 20.0)
+    # Without the deadline the slow robot is cheaper.
+    soft = Instance(robots=robots, tasks=(Task("T", revenue=20.0),), costs=K, times=E, horizon=1)
+    assert check_against_brute_force(soft).routes == {"slow": ("T",), "fast": ()}
+
+
+def test_unscheduled_task_is_charged_estimated_lateness() -> None:
+    # m = 2 > n p = 1.  Doing A (rev 30, time 5) leaves B (t_max 3) out; appending B
+    # after A would complete at 5 + 4 = 9: estimated lateness 6, charged alpha_late = 1.
+    # A: 5 - 30 + 6 = -19.  B: 4 - 10 + late 1 = -5.  Nothing: est 4 - 3 = 1.
+    tasks = (Task("A", revenue=30.0), Task("B", revenue=10.0, t_max=3.0))
+    K = np.array([[[5.0, 4.0], [INF, 4.0], [5.0, INF]]])
+    inst = Instance(robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=0.0, alpha_late=1.0, horizon=1)
+    plan = check_against_brute_force(inst)
+    assert plan.routes == {"r": ("A",)}
+    assert dict(plan.estimated_lateness) == approx({"B": 6.0})
+    assert plan.objective == approx(-19.0)
+
+
+def test_estimate_uses_the_robot_that_reaches_the_task_soonest() -> None:
+    # Two robots, p = 1, three tasks; C (t_max 0) is left out whatever happens.
+    # r0 ends at A (t = 2), from which C takes 10; r1 ends at B (t = 3), from which C takes 1.
+    tasks = (Task("A", revenue=50.0), Task("B", revenue=50.0), Task("C", revenue=0.0, t_max=0.0))
+    K0 = [[2.0, 9.0, 20.0], [INF, 9.0, 10.0], [9.0, INF, 10.0], [9.0, 9.0, INF]]
+    K1 = [[9.0, 3.0, 20.0], [INF, 9.0, 1.0], [9.0, INF, 1.0], [9.0, 9.0, INF]]
+    inst = Instance(
+        robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs={"r0": K0, "r1": K1},
+        alpha_idle=0.0, alpha_late=1.0, horizon=1,
+    )
+    best, routes = brute_force(inst)
+    assert routes == {"r0": ("A",), "r1": ("B",)}
+    assert best == approx(2.0 + 3.0 - 100.0 + 4.0)  # C estimated at 3 + 1
+    check_against_brute_force(inst)
+
+
+def test_task_with_every_move_impossible_is_left_out() -> None:
+    # B cannot be reached by anyone, from anywhere; its deadline is not charged.
+    tasks = (Task("A", revenue=10.0), Task("B", revenue=1000.0, t_max=0.0))
+    K = np.array([[[3.0, INF], [INF, INF], [3.0, INF]], [[4.0, INF], [INF, INF], [4.0, INF]]])
+    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs=K, alpha_late=50.0, horizon=2)
+    plan = check_against_brute_force(inst)
+    assert plan.routes == {"r0": ("A",), "r1": ()}
+    assert dict(plan.estimated_lateness) == {}
+    assert plan.objective == approx(3.0 - 10.0)
+
+
+def test_horizon_one_gives_each_robot_at_most_one_task() -> None:
+    tasks = tuple(Task(c, revenue=10.0) for c in "ABC")
+    K0 = [[1.0, 5.0, 9.0], [INF, 1.0, 1.0], [1.0, INF, 1.0], [1.0, 1.0, INF]]
+    K1 = [[4.0, 2.0, 10.0], [INF, 1.0, 1.0], [1.0, INF, 1.0], [1.0, 1.0, INF]]
+    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs={"r0": K0, "r1": K1}, horizon=1)
+    plan = check_against_brute_force(inst)
+    assert plan.routes == {"r0": ("A",), "r1": ("B",)}
+    assert plan.objective == approx(1.0 + 2.0 - 20.0)
+    assert max(len(r) for r in plan.routes.values()) <= 1
+
+
+def test_no_tasks_gives_the_empty_plan() -> None:
+    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=(), costs=np.zeros((2, 1, 0)), horizon=2)
+    plan = plan_for(inst)
+    assert plan.status is Status.OPTIMAL
+    assert plan.routes == {"r0": (), "r1": ()}
+    assert plan.objective == approx(0.0)
+    assert validate(inst, plan) == []
+    assert brute_force(inst) == (0.0, {"r0": (), "r1": ()})
