@@ -188,6 +188,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> bool:
                     label=f"{name}, n={n}, m={m_plot}",
                 )
         ax.set_yscale("log")
+        ax.set_xticks(sorted({r["p"] for r in sel}))
         ax.set_xlabel("horizon p")
         ax.set_title(f"build time, {variant} instances, m = {m_plot}")
         ax.grid(True, which="both", alpha=0.3)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formulations.model import MilpModel, ProblemArrays
+from formulations.requirements import Requirement
 
 __all__ = ["Formulation", "Routes"]
 
@@ -26,8 +28,12 @@ class Formulation(Protocol):
 
     name: str
 
-    def build(self, data: ProblemArrays) -> MilpModel:
-        """Build the MILP for ``data``."""
+    def build(self, data: ProblemArrays, requirements: Sequence[Requirement] = ()) -> MilpModel:
+        """Build the MILP for ``data``, with supervisor ``requirements``."""
+        ...
+
+    def extend(self, data: ProblemArrays, model: MilpModel, requirements: Sequence[Requirement]) -> MilpModel:
+        """Append ``requirements`` to an already built ``model``."""
         ...
 
     def decode(self, data: ProblemArrays, model: MilpModel, x: NDArray[np.float64]) -> Routes:

@@ -92,11 +92,14 @@ the tests check it against brute force.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
 from formulations.base import Routes
 from formulations.model import MilpModel, ModelBuilder, ProblemArrays
+from formulations.requirements import AssignReq, Requirement, apply_requirements
 
 __all__ = ["ExactFormulation", "time_bounds"]
 
@@ -129,8 +132,17 @@ class ExactFormulation:
     def __init__(self, *, symmetry_breaking: bool = True) -> None:
         self.symmetry_breaking = symmetry_breaking
 
-    def build(self, data: ProblemArrays) -> MilpModel:
-        """Build the MILP for ``data`` (see the module docstring)."""
+    def build(self, data: ProblemArrays, requirements: Sequence[Requirement] = ()) -> MilpModel:
+        """Build the MILP for ``data`` (see the module docstring).
+
+        Parameters
+        ----------
+        data : ProblemArrays
+            The problem.
+        requirements : sequence of Requirement
+            Supervisor constraints, appended by :meth:`extend`; a deadline
+            among them makes the model carry completion times.
+        """
         n, m, p = data.n, data.m, data.horizon
         K, E, poss = data.K, data.E, data.possible
         mb = ModelBuilder(name="exact")
@@ -212,8 +224,13 @@ class ExactFormulation:
                     terms.append((r2[r2 >= 0], arc_cols[r2 >= 0], sign))
                 mb.add_rows("(X4)", (pi.size,), ("pair",), terms, lo=0.0)
 
-        self._add_timing(mb, data, f1, fi, fb, arc_cols, arc_i, arc_a, arc_b, v)
-        return mb.build()
+        force = any(isinstance(r, AssignReq) and r.deadline is not None for r in requirements)
+        self._add_timing(mb, data, f1, fi, fb, arc_cols, arc_i, arc_a, arc_b, v, force)
+        return self.extend(data, mb.build(), requirements)
+
+    def extend(self, data: ProblemArrays, model: MilpModel, requirements: Sequence[Requirement]) -> MilpModel:
+        """Append supervisor requirements to a built model (:mod:`formulations.requirements`)."""
+        return apply_requirements(model, requirements, _ExactIndex(data, model), data.n)
 
     def _add_timing(
         self,
@@ -227,6 +244,7 @@ class ExactFormulation:
         arc_a: IntArray,
         arc_b: IntArray,
         v: IntArray,
+        force: bool = False,
     ) -> None:
         m = data.m
         E = data.E
@@ -239,7 +257,7 @@ class ExactFormulation:
         e_in[:, 1:, :][:, np.eye(m, dtype=bool)] = np.inf
         earliest = t_now + (e_in.min(axis=(0, 1)) if m else np.zeros(0))
         wait_set = (data.t_min > earliest + 1e-9) & np.isfinite(earliest) & (data.alpha_idle > 0)
-        if not (late_set.any() or hard_set.any() or wait_set.any()):
+        if not (late_set.any() or hard_set.any() or wait_set.any() or force):
             return
         _, t_hi = time_bounds(data)
         tbar = mb.add_cols("tbar", (m,), ("b",), lb=data.t_min, ub=np.maximum(t_hi, data.t_min))
@@ -272,9 +290,7 @@ class ExactFormulation:
         )
         if wait_set.any():
             wait_set = np.ones(m, dtype=bool)  # every task: see (W) in the module docstring
-            w = mb.add_cols(
-                "w", (m,), ("b",), ub=np.where(wait_set, np.inf, 0.0), cost=data.alpha_idle
-            )
+            w = mb.add_cols("w", (m,), ("b",), ub=np.where(wait_set, np.inf, 0.0), cost=data.alpha_idle)
             sel = wait_set[fb]
             b1, i1 = fb[sel], fi[sel]
             M1 = np.maximum(t_hi - t_now - E[i1, 0, b1], 0.0)
@@ -306,9 +322,7 @@ class ExactFormulation:
                 lo=-eta[sel2] - M2,
             )
         if late_set.any():
-            lt = mb.add_cols(
-                "l", (m,), ("b",), ub=np.where(late_set, np.inf, 0.0), cost=data.alpha_late
-            )
+            lt = mb.add_cols("l", (m,), ("b",), ub=np.where(late_set, np.inf, 0.0), cost=data.alpha_late)
             jl = np.flatnonzero(late_set)
             rl = np.arange(jl.size)
             mb.add_rows(
@@ -318,9 +332,7 @@ class ExactFormulation:
                 [(rl, lt[jl], 1.0), (rl, tbar[jl], -1.0)],
                 lo=-data.t_max[jl],
             )
-            self._add_estimates(
-                mb, data, jl, tbar, f1, fi, fb, arc_cols, arc_i, arc_a, arc_b, v, t_hi
-            )
+            self._add_estimates(mb, data, jl, tbar, f1, fi, fb, arc_cols, arc_i, arc_a, arc_b, v, t_hi)
         if hard_set.any():
             jh = np.flatnonzero(hard_set)
             Mh = np.maximum(t_hi - data.t_max[jh], 0.0)
@@ -466,3 +478,49 @@ class ExactFormulation:
             for b in route:
                 x[vb.start + b] = 1.0
         return x
+
+
+class _ExactIndex:
+    """Visits, arcs and completion times of the layered model, for requirements."""
+
+    def __init__(self, data: ProblemArrays, model: MilpModel) -> None:
+        self.n, self.m, self.L = data.n, data.m, data.horizon - 1
+        self.f1 = model.col_block("f1").start
+        self.f = model.col_block("f").start
+        self.hi = model.col_hi
+        self.tbar = model.col_block("tbar").start if model.has_col_block("tbar") else None
+
+    def _live(self, q: IntArray, cols: IntArray) -> tuple[IntArray, IntArray]:
+        keep = self.hi[cols] > 0  # fixed-to-zero columns (impossible moves) add nothing
+        return q[keep], cols[keep]
+
+    def visit(self, robots: IntArray, tasks: IntArray, within: int | None) -> tuple[IntArray, IntArray]:
+        n, m = self.n, self.m
+        q = np.arange(robots.size, dtype=np.int64)
+        layers = self.L if within is None else min(self.L, within - 1)
+        lay = np.arange(max(layers, 0), dtype=np.int64)
+        a = np.arange(m, dtype=np.int64)
+        cols = self.f + ((lay[None, :, None] * n + robots[:, None, None]) * m + a[None, None, :]) * m
+        cols = cols + tasks[:, None, None]
+        qq = np.broadcast_to(q[:, None, None], cols.shape)
+        return self._live(
+            np.concatenate([q, qq.reshape(-1)]),
+            np.concatenate([self.f1 + robots * m + tasks, cols.reshape(-1)]),
+        )
+
+    def arc(self, robots: IntArray, a: IntArray, b: IntArray) -> tuple[IntArray, IntArray]:
+        n, m = self.n, self.m
+        lay = np.arange(self.L, dtype=np.int64)
+        cols = self.f + ((lay[None, :] * n + robots[:, None]) * m + a[:, None]) * m + b[:, None]
+        q = np.broadcast_to(np.arange(robots.size, dtype=np.int64)[:, None], cols.shape)
+        return self._live(q.reshape(-1), cols.reshape(-1))
+
+    def group_count(self, robots: IntArray, tasks: tuple[int, ...]) -> tuple[IntArray, IntArray]:
+        # tasks of J on robot i (the thesis's (5.32) counts transitions instead)
+        J = np.array(tasks, dtype=np.int64)
+        rr = np.repeat(robots, J.size)
+        q, cols = self.visit(rr, np.tile(J, robots.size), None)
+        return np.repeat(np.arange(robots.size, dtype=np.int64), J.size)[q], cols
+
+    def completion(self, task: int) -> int | None:
+        return None if self.tbar is None else self.tbar + task

@@ -22,7 +22,7 @@ matrix is assembled once, in CSR form, when the model is finished.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -190,6 +190,10 @@ class MilpModel:
                 return b
         raise KeyError(f"no column block {name!r}")
 
+    def has_col_block(self, name: str) -> bool:
+        """Tell whether the model has a column block called ``name``."""
+        return any(b.name == name for b in self.col_blocks)
+
     def col_name(self, index: int) -> str:
         """Readable name of column ``index``."""
         return _find_block(self.col_blocks, index).describe(index)
@@ -260,9 +264,8 @@ class ModelBuilder:
     """
 
     name: str = "tasking"
-    _cols: list[tuple[Block, FloatArray, FloatArray, FloatArray, BoolArray]] = field(
-        default_factory=list
-    )
+    base: MilpModel | None = None
+    _cols: list[tuple[Block, FloatArray, FloatArray, FloatArray, BoolArray]] = field(default_factory=list)
     _rows: list[tuple[Block, FloatArray, FloatArray]] = field(default_factory=list)
     _ri: list[IntArray] = field(default_factory=list)
     _ci: list[IntArray] = field(default_factory=list)
@@ -270,6 +273,12 @@ class ModelBuilder:
     _ncols: int = 0
     _nrows: int = 0
     offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.base is not None:  # extend an existing model: new blocks go after its own
+            self._ncols, self._nrows = self.base.num_cols, self.base.num_rows
+            self.offset = self.base.offset
+            self.name = self.base.name
 
     def add_cols(
         self,
@@ -308,6 +317,7 @@ class ModelBuilder:
         lo: ArrayLike = -np.inf,
         hi: ArrayLike = np.inf,
         label: str | None = None,
+        slack: float | None = None,
     ) -> IntArray:
         """Add a block of rows.
 
@@ -323,6 +333,10 @@ class ModelBuilder:
             Row bounds, broadcast to ``shape``.
         label
             Origin of the rows; defaults to ``name``.
+        slack
+            If given, every row gets two non-negative slack columns (one per
+            direction, blocks ``"slack+"``/``"slack-"`` with this label) costing
+            ``slack`` per unit, so the rows may be violated at a price.
 
         Returns
         -------
@@ -352,6 +366,17 @@ class ModelBuilder:
             return np.broadcast_to(a, shape).reshape(-1).copy()
 
         self._rows.append((block, flat(lo), flat(hi)))
+        if slack is not None and size:
+            local = np.arange(size, dtype=np.int64)
+            for sign, tag in ((1.0, "+"), (-1.0, "-")):
+                cols = self.add_cols(f"slack{tag}", (size,), ("row",), cost=float(slack))
+                self._cols[-1] = (
+                    replace(self._cols[-1][0], label=block.label),
+                    *self._cols[-1][1:],
+                )
+                self._ri.append(local + start)
+                self._ci.append(cols.reshape(-1))
+                self._va.append(np.full(size, sign))
         return np.arange(start, start + size, dtype=np.int64).reshape(shape)
 
     def add_objective_offset(self, value: float) -> None:
@@ -365,19 +390,39 @@ class ModelBuilder:
             return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)
 
         ri, ci, va = cat(self._ri, np.int64), cat(self._ci, np.int64), cat(self._va, np.float64)
-        A = sp.coo_matrix((va, (ri, ci)), shape=(self._nrows, self._ncols)).tocsr()
+        b = self.base
+        r0, c0 = (b.num_rows, b.num_cols) if b is not None else (0, 0)
+        A = sp.coo_matrix((va, (ri - r0, ci)), shape=(self._nrows - r0, self._ncols)).tocsr()
         A.sum_duplicates()
         A.eliminate_zeros()
+        parts: dict[str, list[Any]] = {
+            "c": [c[3] for c in self._cols],
+            "row_lo": [r[1] for r in self._rows],
+            "row_hi": [r[2] for r in self._rows],
+            "col_lo": [c[1] for c in self._cols],
+            "col_hi": [c[2] for c in self._cols],
+            "integrality": [c[4] for c in self._cols],
+        }
+        col_blocks = tuple(c[0] for c in self._cols)
+        row_blocks = tuple(r[0] for r in self._rows)
+        if b is not None:
+            # CSR rows of the base stay valid when only the column count grows.
+            old = sp.csr_matrix((b.A.data, b.A.indices, b.A.indptr), shape=(r0, self._ncols))
+            A = sp.vstack([old, A], format="csr")
+            for key in parts:
+                parts[key].insert(0, getattr(b, key))
+            col_blocks = b.col_blocks + col_blocks
+            row_blocks = b.row_blocks + row_blocks
         return MilpModel(
-            c=cat([c[3] for c in self._cols], np.float64),
+            c=cat(parts["c"], np.float64),
             offset=self.offset,
             A=A,
-            row_lo=cat([r[1] for r in self._rows], np.float64),
-            row_hi=cat([r[2] for r in self._rows], np.float64),
-            col_lo=cat([c[1] for c in self._cols], np.float64),
-            col_hi=cat([c[2] for c in self._cols], np.float64),
-            integrality=cat([c[4] for c in self._cols], np.bool_),
-            col_blocks=tuple(c[0] for c in self._cols),
-            row_blocks=tuple(r[0] for r in self._rows),
+            row_lo=cat(parts["row_lo"], np.float64),
+            row_hi=cat(parts["row_hi"], np.float64),
+            col_lo=cat(parts["col_lo"], np.float64),
+            col_hi=cat(parts["col_hi"], np.float64),
+            integrality=cat(parts["integrality"], np.bool_),
+            col_blocks=col_blocks,
+            row_blocks=row_blocks,
             name=self.name,
         )

@@ -162,6 +162,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from formulations.base import Routes
 from formulations.model import MilpModel, ModelBuilder, ProblemArrays
+from formulations.requirements import Requirement, apply_requirements
 
 __all__ = ["ThesisFormulation"]
 
@@ -230,13 +231,15 @@ class ThesisFormulation:
 
     name: str = "thesis"
 
-    def build(self, data: ProblemArrays) -> MilpModel:
+    def build(self, data: ProblemArrays, requirements: Sequence[Requirement] = ()) -> MilpModel:
         """Build the MILP (5.1)-(5.25) (plus (5.28) for hard deadlines).
 
         Parameters
         ----------
         data : ProblemArrays
             The problem; ``K`` and ``E`` may contain ``inf`` (impossible moves).
+        requirements : sequence of Requirement
+            Supervisor constraints (5.26)-(5.34), appended by :meth:`extend`.
 
         Returns
         -------
@@ -398,7 +401,11 @@ class ThesisFormulation:
                 [(_local((int(hard.size),)), TBAR[hard], 1.0)],
                 hi=t_max[hard],
             )
-        return b.build()
+        return self.extend(data, b.build(), requirements)
+
+    def extend(self, data: ProblemArrays, model: MilpModel, requirements: Sequence[Requirement]) -> MilpModel:
+        """Append supervisor requirements (5.26)-(5.34) to a built model."""
+        return apply_requirements(model, requirements, _ThesisIndex(data, model), data.n)
 
     def decode(self, data: ProblemArrays, model: MilpModel, x: NDArray[np.float64]) -> Routes:
         """Read the routes from the slot variables ``y``.
@@ -528,3 +535,36 @@ def _check_routes(routes: Sequence[Sequence[int]], n: int, m: int, p: int) -> No
         for j in route:
             if not 0 <= int(j) < m:
                 raise ValueError(f"route of robot {i}: task index {j} out of range 0..{m - 1}")
+
+
+class _ThesisIndex:
+    """x, y and z of the thesis model, for the requirements of (5.26)-(5.34)."""
+
+    def __init__(self, data: ProblemArrays, model: MilpModel) -> None:
+        self.n, self.m, self.p = data.n, data.m, data.horizon
+        self.x = model.col_block("x").start
+        self.y = model.col_block("y").start
+        self.z = model.col_block("z").start
+        self.tbar = model.col_block("tbar").start
+
+    def visit(self, robots: IntArray, tasks: IntArray, within: int | None) -> tuple[IntArray, IntArray]:
+        q = np.arange(robots.size, dtype=np.int64)
+        if within is None:
+            return q, self.x + robots * self.m + tasks
+        k = np.arange(1, min(within, self.p) + 1, dtype=np.int64)
+        cols = self.y + (robots[:, None] * (self.m + 1) + tasks[:, None] + 1) * (self.p + 1) + k[None, :]
+        return np.repeat(q, k.size), cols.reshape(-1)
+
+    def arc(self, robots: IntArray, a: IntArray, b: IntArray) -> tuple[IntArray, IntArray]:
+        return np.arange(robots.size, dtype=np.int64), self.z + (robots * (self.m + 1) + a + 1) * self.m + b
+
+    def group_count(self, robots: IntArray, tasks: tuple[int, ...]) -> tuple[IntArray, IntArray]:
+        # (5.32) as written: all ordered pairs of J, self pairs included
+        J = np.array(tasks, dtype=np.int64)
+        j1, j2 = (g.reshape(-1) for g in np.meshgrid(J, J, indexing="ij"))
+        q = np.repeat(np.arange(robots.size, dtype=np.int64), j1.size)
+        cols = self.z + (np.repeat(robots, j1.size) * (self.m + 1) + np.tile(j1, robots.size) + 1) * self.m
+        return q, cols + np.tile(j2, robots.size)
+
+    def completion(self, task: int) -> int | None:
+        return self.tbar + task

@@ -23,10 +23,15 @@ Two UAVs explore two square rooms joined by a corridor (thesis section 7.4.2)::
   service time (2 s).  The times equal the costs.
 
 Every task is an ``explore`` task with revenue 100 and no time window, so a
-plan fills every slot of the horizon and minimises travel.  Crossing the
-corridor costs 10 s more than any move inside a room, which is why a short
-rolling horizon (p <= 4) makes both robots work the right room first and then
-both cross, while p >= 5 sends one robot to each room.
+plan fills every slot of the horizon and only travel is minimised.  Any move
+between the rooms costs at least 14 s, against at most 7.7 s inside a room.
+With the rolling horizon (``tasking.mission.run_mission``, exact formulation
+on HiGHS, whole plans executed) the total travel cost is 99-114 s for p <= 4,
+where both robots first work the right room and then both cross, and 82-84 s
+for p = 5..8, where one robot goes to each room; the p = 9 optimum (82.07 s,
+objective -1717.93) is one robot per room.  Ties between equally good plans
+move these totals a little (an independent subset-DP check gave 97-99 s and
+83-86 s).
 
 Run ``python instances/make_two_rooms.py`` to rewrite the JSON file; the
 output is deterministic (costs are rounded to the millimetre).
@@ -96,17 +101,18 @@ def build() -> Instance:
     task_ids = [str(k) for k in range(1, 19)]
     robots = tuple(Robot(rid, "uav", location=xy, speed=SPEED) for rid, xy in STARTS.items())
     tasks = tuple(
-        Task(t, "explore", revenue=100.0, location=points[t], service_time=SERVICE) for t in task_ids
+        Task(t, "explore", revenue=100.0, location=points[t], service_time=SERVICE)
+        for t in task_ids
     )
     costs = {
         r.id: [
-            [round(dist[a][b] / r.speed + SERVICE, 3) for b in task_ids]
-            for a in [r.id, *task_ids]
+            [round(dist[a][b] / r.speed + SERVICE, 3) for b in task_ids] for a in [r.id, *task_ids]
         ]
         for r in robots
     }
-    return Instance(robots, tasks, costs=costs, horizon=9, alpha_idle=1.0, alpha_late=100.0,
-                    name="two_rooms")
+    return Instance(
+        robots, tasks, costs=costs, horizon=9, alpha_idle=1.0, alpha_late=100.0, name="two_rooms"
+    )
 
 
 def to_json(inst: Instance) -> str:
@@ -122,6 +128,16 @@ def to_json(inst: Instance) -> str:
         "target_spacing": SPACING,
         "doors": {k: list(v) for k, v in DOORS.items()},
         "rooms": {"right": [str(k) for k in range(1, 10)], "left": [str(k) for k in range(10, 19)]},
+        # found once by exact subset dynamic programming; update if the geometry changes
+        "expected_optimum": {
+            "horizon": 9,
+            "objective": -1717.93,
+            "routes": {
+                "uav1": ["4", "7", "8", "9", "6", "5", "3", "2", "1"],
+                "uav2": ["15", "12", "11", "14", "18", "17", "16", "13", "10"],
+            },
+            "unique": False,
+        },
     }
     return re.sub(r"\[[^\[\]{}]*\]", _one_line, json.dumps(data, indent=1)) + "\n"
 

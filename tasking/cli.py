@@ -32,9 +32,7 @@ class _InputError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(
-        self, message: str
-    ) -> NoReturn:  # argparse's default exit code 2 means "infeasible" here
+    def error(self, message: str) -> NoReturn:  # argparse's default exit code 2 means "infeasible" here
         raise _InputError(message)
 
 
@@ -68,9 +66,7 @@ def _horizons(text: str) -> list[int]:
             else:
                 out.append(int(part))
     except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected horizons like 1-9 or 1,3,5, got {text!r}"
-        ) from None
+        raise argparse.ArgumentTypeError(f"expected horizons like 1-9 or 1,3,5, got {text!r}") from None
     if not out or min(out) < 1:
         raise argparse.ArgumentTypeError(f"horizons must be integers >= 1, got {text!r}")
     return out
@@ -128,9 +124,7 @@ def _parser() -> _Parser:
 
     st = sub.add_parser("stats", help="model size per horizon (Table 7.1/7.2 style)")
     st.add_argument("instance", type=Path)
-    st.add_argument(
-        "--horizons", type=_horizons, default=[1], metavar="RANGE", help="e.g. 1-9 or 1,3,5"
-    )
+    st.add_argument("--horizons", type=_horizons, default=[1], metavar="RANGE", help="e.g. 1-9 or 1,3,5")
     st.add_argument("--formulation", default="thesis", choices=FORMULATION_NAMES)
     st.add_argument("--backend", default="highs", choices=sorted(BACKENDS))
     st.add_argument("--json", action="store_true")
@@ -166,9 +160,7 @@ def _check_commands(path: Path | None) -> None:
     except OSError as exc:
         raise _InputError(f"--commands {path}: cannot be read ({exc.strerror or exc})") from None
     except json.JSONDecodeError as exc:
-        raise _InputError(
-            f"--commands {path}: not valid JSON (line {exc.lineno}: {exc.msg})"
-        ) from None
+        raise _InputError(f"--commands {path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
     if not isinstance(data, list):
         raise _InputError(f"--commands {path}: must be a JSON list of commands")
     if data:
@@ -281,9 +273,7 @@ def _cmd_stats(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(rows))
     else:
-        print(
-            f"{args.formulation} formulation, instance {inst.name} ({inst.n} robots, {inst.m} tasks)"
-        )
+        print(f"{args.formulation} formulation, instance {inst.name} ({inst.n} robots, {inst.m} tasks)")
         head = (
             "horizon",
             "rows",
@@ -309,9 +299,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res.to_dict()))
     else:
-        print(
-            f"mission {inst.name}: horizon {res.horizon}, {len(res.steps)} steps, status {res.status}"
-        )
+        print(f"mission {inst.name}: horizon {res.horizon}, {len(res.steps)} steps, status {res.status}")
         print(
             f"mission time {res.mission_time:.6g}  travel cost {res.travel_cost:.6g}  "
             f"calculation {res.calc_seconds:.3f} s"
@@ -341,6 +329,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InstanceError, ValueError) as exc:
         print(f"tasking: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except BrokenPipeError:  # stdout closed early (e.g. piped into head)
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -166,6 +166,12 @@ def _matrices(
         mats = [_one_matrix(value[rid], f"{name}.{rid}", m) for rid in ids]
         arr = np.stack(mats) if mats else np.zeros((0, m + 1, m))
     else:
+        if not isinstance(value, np.ndarray):
+            if isinstance(value, str) or not isinstance(value, Sequence) or len(value) != n:
+                raise InstanceError(name, f"must hold one (m+1) x m matrix per robot ({n} robots)")
+            value = np.stack(
+                [_one_matrix(v, f"{name}.{r.id}", m) for v, r in zip(value, robots, strict=True)]
+            )
         arr = np.asarray(value, dtype=np.float64)
         if arr.shape != (n, m + 1, m):
             raise InstanceError(name, f"shape {arr.shape} is not (n, m+1, m) = {(n, m + 1, m)}")
@@ -188,16 +194,12 @@ def _one_matrix(raw: Any, name: str, m: int) -> FloatArray:
         for a, row in enumerate(raw):
             if not isinstance(row, Sequence) or isinstance(row, str) or len(row) != m:
                 got = len(row) if isinstance(row, Sequence) and not isinstance(row, str) else row
-                raise InstanceError(
-                    f"{name}[{a}]", f"must be a list of m = {m} numbers, got {got!r}"
-                )
+                raise InstanceError(f"{name}[{a}]", f"must be a list of m = {m} numbers, got {got!r}")
             for b, v in enumerate(row):
                 if v is None or v == "inf":
                     arr[a, b] = np.inf
                 elif isinstance(v, bool) or not isinstance(v, int | float):
-                    raise InstanceError(
-                        f"{name}[{a}][{b}]", f'must be a number, null or "inf", got {v!r}'
-                    )
+                    raise InstanceError(f"{name}[{a}][{b}]", f'must be a number, null or "inf", got {v!r}')
                 else:
                     arr[a, b] = float(v)
     if arr.shape != (m + 1, m):
@@ -233,6 +235,8 @@ def geometric_costs(robots: Sequence[Robot], tasks: Sequence[Task]) -> FloatArra
     for t in tasks:
         if t.location is None:
             raise InstanceError(f"task {t.id}.location", "needed when no costs are given")
+    if not tasks:
+        return np.zeros((len(robots), 1, 0), dtype=np.float64)
     dims = {len(r.location or ()) for r in robots} | {len(t.location or ()) for t in tasks}
     if len(dims) > 1:
         raise InstanceError("location", "robots and tasks mix 2-D and 3-D coordinates")
@@ -251,7 +255,7 @@ def geometric_costs(robots: Sequence[Robot], tasks: Sequence[Task]) -> FloatArra
     return np.asarray(dist / speed[:, None, None] + service[None, None, :], dtype=np.float64)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Instance:
     """One time-extended assignment problem.
 
@@ -286,9 +290,7 @@ class Instance:
     alpha_late: float = 100.0
     horizon: int = 3
     name: str = "instance"
-    _index: dict[str, dict[str, int]] = field(
-        init=False, default_factory=dict, repr=False, compare=False
-    )
+    _index: dict[str, dict[str, int]] = field(init=False, default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         robots = tuple(self.robots)
@@ -336,6 +338,29 @@ class Instance:
             },
         )
 
+    def _scalars(self) -> tuple[object, ...]:
+        return (
+            self.robots,
+            self.tasks,
+            self.t_now,
+            self.alpha_idle,
+            self.alpha_late,
+            self.horizon,
+            self.name,
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Instance):
+            return NotImplemented
+        return (
+            self._scalars() == other._scalars()
+            and np.array_equal(self.costs, other.costs)
+            and np.array_equal(self.times, other.times)
+        )
+
+    def __hash__(self) -> int:
+        return hash(self._scalars())
+
     @property
     def n(self) -> int:
         """Number of robots."""
@@ -363,7 +388,7 @@ class Instance:
     def arrays(self, horizon: int | None = None) -> ProblemArrays:
         """Return the index-only data the formulations consume."""
         p = self.horizon if horizon is None else horizon
-        if isinstance(p, bool) or not isinstance(p, int) or p < 1:
+        if isinstance(p, bool) or not isinstance(p, int | np.integer) or p < 1:
             raise InstanceError("horizon", f"must be an integer >= 1, got {p!r}")
 
         def vec(attr: str) -> FloatArray:
@@ -398,9 +423,7 @@ class Instance:
         done_set = set(done)
         for tid in done_set:
             self.task_index(tid)
-        keep = np.array(
-            [k for k, t in enumerate(self.tasks) if t.id not in done_set], dtype=np.int64
-        )
+        keep = np.array([k for k, t in enumerate(self.tasks) if t.id not in done_set], dtype=np.int64)
         rows = np.empty((self.n, len(keep) + 1), dtype=np.int64)
         rows[:, 1:] = keep[None, :] + 1
         rows[:, 0] = 0

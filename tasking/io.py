@@ -16,7 +16,14 @@ import numpy as np
 
 from tasking.instance import Instance, InstanceError, Robot, Task
 
-__all__ = ["instance_from_dict", "instance_to_dict", "load_instance", "save_instance"]
+__all__ = [
+    "instance_from_dict",
+    "instance_to_dict",
+    "load_instance",
+    "save_instance",
+    "task_from_dict",
+    "task_to_dict",
+]
 
 _TOP = {"name", "t_now", "horizon", "penalties", "robots", "tasks", "costs", "times", "meta"}
 _ROBOT = {"id", "type", "location", "speed"}
@@ -25,7 +32,7 @@ _TASK = {"id", "type", "revenue", "t_min", "t_max", "location", "service_time", 
 
 def _check_keys(obj: Any, allowed: set[str], where: str) -> Mapping[str, Any]:
     if not isinstance(obj, Mapping):
-        raise InstanceError(where, f"must be an object, got {type(obj).__name__}")
+        raise InstanceError(where or "instance", f"must be a JSON object, got {type(obj).__name__}")
     extra = sorted(set(obj) - allowed)
     if extra:
         raise InstanceError(f"{where}.{extra[0]}" if where else extra[0], "unknown field")
@@ -36,6 +43,30 @@ def _t_max(value: Any, where: str) -> Any:
     if value is None or value == "inf":
         return math.inf
     return value
+
+
+def task_from_dict(data: Any, where: str = "task") -> Task:
+    """Build a :class:`Task` from its JSON object (``t_max`` ``null``/``"inf"``: none)."""
+    t = _check_keys(data, _TASK, where)
+    if "id" not in t:
+        raise InstanceError(f"{where}.id", "is required")
+    fields = dict(t)
+    if "t_max" in fields:
+        fields["t_max"] = _t_max(fields["t_max"], f"{where}.t_max")
+    return Task(**fields)
+
+
+def task_to_dict(t: Task) -> dict[str, Any]:
+    """The JSON object of a task."""
+    d: dict[str, Any] = {"id": t.id, "type": t.type, "revenue": t.revenue, "t_min": t.t_min}
+    d["t_max"] = None if math.isinf(t.t_max) else t.t_max
+    if t.location is not None:
+        d["location"] = list(t.location)
+    if t.service_time:
+        d["service_time"] = t.service_time
+    if t.hard_deadline:
+        d["hard_deadline"] = True
+    return d
 
 
 def instance_from_dict(data: Any) -> Instance:
@@ -58,15 +89,7 @@ def instance_from_dict(data: Any) -> Instance:
         if "id" not in r:
             raise InstanceError(f"robots[{k}].id", "is required")
         robots.append(Robot(**r))
-    tasks = []
-    for k, t in enumerate(top["tasks"]):
-        t = _check_keys(t, _TASK, f"tasks[{k}]")
-        if "id" not in t:
-            raise InstanceError(f"tasks[{k}].id", "is required")
-        fields = dict(t)
-        if "t_max" in fields:
-            fields["t_max"] = _t_max(fields["t_max"], f"tasks[{k}].t_max")
-        tasks.append(Task(**fields))
+    tasks = [task_from_dict(t, f"tasks[{k}]") for k, t in enumerate(top["tasks"])]
     pen = _check_keys(top.get("penalties", {}), {"idle", "late"}, "penalties")
     kwargs: dict[str, Any] = {}
     if "idle" in pen:
@@ -122,17 +145,9 @@ def instance_to_dict(inst: Instance) -> dict[str, Any]:
         return {} if v == default else {attr: list(v) if isinstance(v, tuple) else v}
 
     robots = [
-        {"id": r.id, "type": r.type, **opt(r, "location", None), **opt(r, "speed", 1.0)}
-        for r in inst.robots
+        {"id": r.id, "type": r.type, **opt(r, "location", None), **opt(r, "speed", 1.0)} for r in inst.robots
     ]
-    tasks = []
-    for t in inst.tasks:
-        d: dict[str, Any] = {"id": t.id, "type": t.type, "revenue": t.revenue, "t_min": t.t_min}
-        d["t_max"] = None if math.isinf(t.t_max) else t.t_max
-        d.update(opt(t, "location", None))
-        d.update(opt(t, "service_time", 0.0))
-        d.update(opt(t, "hard_deadline", False))
-        tasks.append(d)
+    tasks = [task_to_dict(t) for t in inst.tasks]
     out: dict[str, Any] = {
         "name": inst.name,
         "t_now": inst.t_now,

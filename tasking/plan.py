@@ -161,9 +161,7 @@ def evaluate(
             continue
         rows = np.array([ends.get(i, (0, instance.t_now))[0] for i in range(instance.n)])
         starts = np.array([ends.get(i, (0, instance.t_now))[1] for i in range(instance.n)])
-        ok = np.isfinite(E[np.arange(instance.n), rows, j]) & np.isfinite(
-            K[np.arange(instance.n), rows, j]
-        )
+        ok = np.isfinite(E[np.arange(instance.n), rows, j]) & np.isfinite(K[np.arange(instance.n), rows, j])
         if ok.any():
             soonest = float(np.min((starts + E[np.arange(instance.n), rows, j])[ok]))
             est[task.id] = max(0.0, soonest - task.t_max)
@@ -280,7 +278,7 @@ class Plan:
         }
 
 
-def validate(instance: Instance, plan: Plan, *, rel_tol: float = 1e-6) -> list[str]:
+def validate(instance: Instance, plan: Plan, *, rel_tol: float = 1e-6, abs_tol: float = 1e-5) -> list[str]:
     """Check a plan against the instance, recomputing every figure from its routes.
 
     Returns
@@ -290,19 +288,17 @@ def validate(instance: Instance, plan: Plan, *, rel_tol: float = 1e-6) -> list[s
         ids, a task scheduled twice, more than p tasks on a robot, impossible
         moves, missed hard deadlines, and any reported figure (completion
         times, idle, lateness, travel cost, revenue, objective) that does not
-        match the recomputation.
+        match the recomputation (within ``rel_tol`` relative plus ``abs_tol``
+        absolute).
     """
     if not plan.status.has_plan:
-        return (
-            []
-            if not any(plan.routes.values())
-            else [f"status {plan.status.value} but routes given"]
-        )
+        return [] if not any(plan.routes.values()) else [f"status {plan.status.value} but routes given"]
     ev = evaluate(instance, plan.routes, plan.horizon)
     out = list(ev.violations)
 
     def close(a: float, b: float) -> bool:
-        return abs(a - b) <= rel_tol * max(1.0, abs(a), abs(b))
+        # abs_tol absorbs the solver's feasibility tolerance (~1e-6 per row) times penalty factors
+        return abs(a - b) <= rel_tol * max(1.0, abs(a), abs(b)) + abs_tol
 
     for name, reported, actual in (
         ("completion time", plan.completion_times, ev.completion_times),

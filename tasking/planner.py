@@ -79,14 +79,11 @@ class Planner:
             message=res.message,
         )
         if res.x is None or not res.status.has_plan:
-            explanation = tuple(
-                dict.fromkeys(f"{model.row_label(r)}: {model.row_name(r)}" for r in res.iis_rows)
-            )
+            explanation = tuple(dict.fromkeys(_describe_row(model, r) for r in res.iis_rows))
             return Plan(routes=empty, explanation=explanation, **common)  # type: ignore[arg-type]
         idx_routes = form.decode(data, model, res.x)
         routes = {
-            r.id: tuple(instance.tasks[j].id for j in idx_routes[i])
-            for i, r in enumerate(instance.robots)
+            r.id: tuple(instance.tasks[j].id for j in idx_routes[i]) for i, r in enumerate(instance.robots)
         }
         ev = evaluate(instance, routes, data.horizon)
         return Plan(
@@ -100,6 +97,11 @@ class Planner:
             objective=res.objective,
             **common,  # type: ignore[arg-type]
         )
+
+
+def _describe_row(model: MilpModel, row: int) -> str:
+    name, label = model.row_name(row), model.row_label(row)
+    return name if name.startswith(label) else f"{name} (from {label})"
 
 
 def solve(

@@ -38,7 +38,9 @@ def is_separable(instance: Instance) -> bool:
     return instance.alpha_late == 0 or all(math.isinf(t.t_max) for t in instance.tasks)
 
 
-def feasible_routes(instance: Instance, robot_id: str, horizon: int) -> Iterator[tuple[tuple[str, ...], float]]:
+def feasible_routes(
+    instance: Instance, robot_id: str, horizon: int
+) -> Iterator[tuple[tuple[str, ...], float]]:
     """Yield ``(route, objective of that robot alone)`` for every feasible route.
 
     Routes are grown task by task; a prefix with a violation is not extended
@@ -99,7 +101,10 @@ def _separable(instance: Instance, horizon: int) -> tuple[float, Routes]:
     # Sanity: the combined plan scores the same as the sum of its parts.
     check = evaluate(instance, routes, horizon)
     assert not check.violations, check.violations
-    assert math.isclose(check.objective, value, rel_tol=1e-9, abs_tol=1e-9), (check.objective, value)
+    assert math.isclose(check.objective, value, rel_tol=1e-9, abs_tol=1e-9), (
+        check.objective,
+        value,
+    )
     return value, routes
 
 

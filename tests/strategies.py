@@ -16,13 +16,20 @@ from hypothesis import strategies as st
 
 from tasking.instance import Instance, Robot, Task
 
-__all__ = ["instances", "thesis_instances", "time_window_instances"]
-
-COST = st.integers(1, 20)
+__all__ = [
+    "instances",
+    "seeded_instance",
+    "strictly_metric",
+    "thesis_big_m_ok",
+    "thesis_instances",
+    "time_window_instances",
+]
 
 
 @st.composite
-def _matrix(draw: st.DrawFn, n: int, m: int, *, lo: int = 1, hi: int = 20, impossible: bool = True) -> np.ndarray:
+def _matrix(
+    draw: st.DrawFn, n: int, m: int, *, lo: int = 1, hi: int = 20, impossible: bool = True
+) -> np.ndarray:
     """An (n, m+1, m) integer matrix family, optionally with some ``inf`` entries."""
     size = n * (m + 1) * m
     values = draw(st.lists(st.integers(lo, hi), min_size=size, max_size=size))
@@ -69,7 +76,7 @@ def instances(
 @st.composite
 def _task_with_window(draw: st.DrawFn, j: int) -> Task:
     t_min = draw(st.integers(0, 30))
-    finite = draw(st.booleans())
+    finite = draw(st.integers(0, 2)) > 0  # finite deadline two times in three
     t_max = t_min + draw(st.integers(0, 40)) if finite else math.inf
     hard = finite and draw(st.booleans())
     return Task(
@@ -109,24 +116,81 @@ def time_window_instances(
     )
 
 
+def strictly_metric(K: np.ndarray) -> np.ndarray:
+    """Make every robot's costs satisfy a strict triangle inequality.
+
+    Per robot, configurations are nodes (0 = start, ``j + 1`` = task j) and
+    ``K[i, a, b]`` is the arc ``a -> b + 1``; off-diagonal entries are
+    replaced by shortest-path distances (Floyd-Warshall over the tasks) plus
+    one, so ``K[a -> b] < K[a -> c] + K[c -> b]`` for every task ``c``.  The
+    diagonal (self-moves) is kept as drawn (positive).
+    """
+    n, rows, m = K.shape
+    out = K.copy()
+    for i in range(n):
+        d = np.full((rows, rows), np.inf)  # d[a, b]: node a to node b (node 0 has no entry)
+        d[:, 1:] = K[i]
+        np.fill_diagonal(d, 0.0)
+        for c in range(1, rows):
+            d = np.minimum(d, d[:, c : c + 1] + d[c : c + 1, :])
+        diag = K[i, np.arange(1, rows), np.arange(m)].copy()
+        out[i] = d[:, 1:] + 1.0
+        out[i, np.arange(1, rows), np.arange(m)] = diag
+    return out
+
+
+def thesis_big_m_ok(instance: Instance) -> bool:
+    """True when the thesis's big-M ``t_now + rho_j n p`` is large enough for every task.
+
+    In the thesis model without time windows the completion-time rows (5.17),
+    (5.19) and (5.24) form difference constraints; a cycle through at most
+    ``p - 1`` route arcs, one estimate row and one relaxed (unused-arc) row has
+    weight ``(p + 1) eta_max - M``, so every plan stays feasible when
+    ``M >= (p + 1) eta_max``.  Below that, feasible plans can be cut off.
+    """
+    E = instance.times
+    finite = np.isfinite(E)
+    eta_max = float(E[finite].max()) if finite.any() else 0.0
+    big_m = min(
+        (instance.t_now + t.revenue * instance.n * instance.horizon for t in instance.tasks),
+        default=math.inf,
+    )
+    return big_m >= (instance.horizon + 1) * eta_max
+
+
 @st.composite
-def thesis_instances(draw: st.DrawFn, *, max_robots: int = 3, max_tasks: int = 6, max_horizon: int = 3) -> Instance:
+def thesis_instances(
+    draw: st.DrawFn, *, max_robots: int = 3, max_tasks: int = 6, max_horizon: int = 3
+) -> Instance:
     """Instances where the thesis's own assumptions hold.
 
-    No time windows, every move possible, positive costs (so a positive
-    diagonal ``K[i, j+1, j]``) and revenues large enough that the thesis's
-    big-M ``t_now + rho n p`` exceeds every completion time
-    (``rho >= 25 > max eta``; completions are at most ``p * 20``).
+    No time windows, every move possible, a positive diagonal
+    ``K[i, j+1, j]``, costs with a strict triangle inequality (so visiting a
+    task as a mere waypoint, which the thesis model allows without revenue,
+    never pays; see :func:`strictly_metric`), and revenues drawn so that the
+    thesis's big-M ``t_now + rho_j n p`` is at least ``(p + 1) eta_max``
+    (see :func:`thesis_big_m_ok`).
     """
-    return draw(
-        instances(
-            max_robots=max_robots,
-            max_tasks=max_tasks,
-            max_horizon=max_horizon,
-            impossible=False,
-            revenue=(25, 60),
-        )
+    n = draw(st.integers(1, max_robots))
+    m = draw(st.integers(0, max_tasks))
+    p = draw(st.integers(1, max_horizon))
+    K = strictly_metric(draw(_matrix(n, m, impossible=False)))
+    E = draw(_matrix(n, m, impossible=False)) if draw(st.booleans()) else K
+    eta_max = float(E.max()) if E.size else 0.0
+    lo = math.ceil((p + 1) * eta_max / (n * p))
+    revs = draw(st.lists(st.integers(lo, lo + 40), min_size=m, max_size=m))
+    inst = Instance(
+        robots=tuple(Robot(f"r{i}") for i in range(n)),
+        tasks=tuple(Task(f"t{j}", revenue=float(revs[j])) for j in range(m)),
+        costs=K,
+        times=E,
+        alpha_idle=1.0,
+        alpha_late=float(draw(st.sampled_from([0, 5, 50]))),
+        horizon=p,
+        name="random-thesis",
     )
+    assert thesis_big_m_ok(inst)
+    return inst
 
 
 def seeded_instance(seed: int, n: int, m: int, p: int, *, windows: bool = False) -> Instance:
@@ -141,8 +205,15 @@ def seeded_instance(seed: int, n: int, m: int, p: int, *, windows: bool = False)
             hard = bool(math.isfinite(t_max) and rng.random() < 0.5)
         else:
             t_min, t_max, hard = 0.0, math.inf, False
-        tasks.append(Task(f"t{j}", revenue=float(rng.integers(0, 41)), t_min=t_min, t_max=t_max,
-                          hard_deadline=hard))
+        tasks.append(
+            Task(
+                f"t{j}",
+                revenue=float(rng.integers(0, 41)),
+                t_min=t_min,
+                t_max=t_max,
+                hard_deadline=hard,
+            )
+        )
     return Instance(
         robots=tuple(Robot(f"r{i}") for i in range(n)),
         tasks=tuple(tasks),

@@ -140,3 +140,19 @@ def test_exit_codes():
     assert _exit_code(Status.OPTIMAL) == 0 and _exit_code(Status.FEASIBLE) == 0
     assert _exit_code(Status.INFEASIBLE) == EXIT_INFEASIBLE == 2
     assert _exit_code(Status.NO_SOLUTION) == 3
+
+
+def test_thesis_big_m_makes_zero_revenue_infeasible_and_explains_it(capsys, tmp_path):
+    """Defect (b): with rho = 0 the thesis's M = t_now + rho*n*p is 0, so (5.17) binds
+    for every ordered pair and the model is infeasible; the exact model is not."""
+    path = tmp_path / "zero.json"
+    path.write_text(json.dumps({
+        "horizon": 2, "robots": [{"id": "r", "location": [0, 0]}],
+        "tasks": [{"id": "a", "location": [1, 0]}, {"id": "b", "location": [2, 0]}],
+    }))
+    code, out, _ = run(capsys, "solve", str(path), "--formulation", "thesis", "--json")
+    data = json.loads(out)
+    assert code == 2 and data["status"] == "infeasible"
+    assert any(line.startswith("(5.17)[") for line in data["explanation"])
+    code, out, _ = run(capsys, "solve", str(path), "--json")
+    assert code == 0 and json.loads(out)["objective"] == 0.0

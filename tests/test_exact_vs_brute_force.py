@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from brute_force import brute_force
 from hypothesis import HealthCheck, given, settings
-from strategies import instances, thesis_instances, time_window_instances
+from strategies import instances, thesis_big_m_ok, thesis_instances, time_window_instances
 
 from tasking.backends import SolveOptions
 from tasking.instance import Instance, Robot, Task
@@ -81,7 +81,9 @@ def test_thesis_equals_brute_force_under_its_assumptions(instance: Instance) -> 
 
 def line_instance() -> Instance:
     robot = Robot("r", location=(0.0, 0.0))
-    tasks = tuple(Task(c, revenue=10.0, location=(float(x), 0.0)) for c, x in (("A", 1), ("B", 2), ("C", 3)))
+    tasks = tuple(
+        Task(c, revenue=10.0, location=(float(x), 0.0)) for c, x in (("A", 1), ("B", 2), ("C", 3))
+    )
     return Instance(robots=(robot,), tasks=tasks, horizon=3)
 
 
@@ -107,7 +109,9 @@ def test_waiting_for_t_min_is_charged_in_full() -> None:
     # A: 1 + 9 - 20 = -10;  B: 25 - 20 = -5.
     tasks = (Task("A", revenue=20.0, t_min=10.0), Task("B", revenue=20.0))
     K = np.array([[[1.0, 25.0], [INF, 30.0], [30.0, INF]]])
-    inst = Instance(robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=1.0, alpha_late=0.0, horizon=1)
+    inst = Instance(
+        robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=1.0, alpha_late=0.0, horizon=1
+    )
     plan = check_against_brute_force(inst)
     assert plan.routes == {"r": ("A",)}
     assert plan.completion_times["A"] == approx(10.0)
@@ -136,7 +140,9 @@ def test_unscheduled_task_is_charged_estimated_lateness() -> None:
     # A: 5 - 30 + 6 = -19.  B: 4 - 10 + late 1 = -5.  Nothing: est 4 - 3 = 1.
     tasks = (Task("A", revenue=30.0), Task("B", revenue=10.0, t_max=3.0))
     K = np.array([[[5.0, 4.0], [INF, 4.0], [5.0, INF]]])
-    inst = Instance(robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=0.0, alpha_late=1.0, horizon=1)
+    inst = Instance(
+        robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=0.0, alpha_late=1.0, horizon=1
+    )
     plan = check_against_brute_force(inst)
     assert plan.routes == {"r": ("A",)}
     assert dict(plan.estimated_lateness) == approx({"B": 6.0})
@@ -150,8 +156,12 @@ def test_estimate_uses_the_robot_that_reaches_the_task_soonest() -> None:
     K0 = [[2.0, 9.0, 20.0], [INF, 9.0, 10.0], [9.0, INF, 10.0], [9.0, 9.0, INF]]
     K1 = [[9.0, 3.0, 20.0], [INF, 9.0, 1.0], [9.0, INF, 1.0], [9.0, 9.0, INF]]
     inst = Instance(
-        robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs={"r0": K0, "r1": K1},
-        alpha_idle=0.0, alpha_late=1.0, horizon=1,
+        robots=(Robot("r0"), Robot("r1")),
+        tasks=tasks,
+        costs={"r0": K0, "r1": K1},
+        alpha_idle=0.0,
+        alpha_late=1.0,
+        horizon=1,
     )
     best, routes = brute_force(inst)
     assert routes == {"r0": ("A",), "r1": ("B",)}
@@ -163,7 +173,9 @@ def test_task_with_every_move_impossible_is_left_out() -> None:
     # B cannot be reached by anyone, from anywhere; its deadline is not charged.
     tasks = (Task("A", revenue=10.0), Task("B", revenue=1000.0, t_max=0.0))
     K = np.array([[[3.0, INF], [INF, INF], [3.0, INF]], [[4.0, INF], [INF, INF], [4.0, INF]]])
-    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs=K, alpha_late=50.0, horizon=2)
+    inst = Instance(
+        robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs=K, alpha_late=50.0, horizon=2
+    )
     plan = check_against_brute_force(inst)
     assert plan.routes == {"r0": ("A",), "r1": ()}
     assert dict(plan.estimated_lateness) == {}
@@ -174,7 +186,9 @@ def test_horizon_one_gives_each_robot_at_most_one_task() -> None:
     tasks = tuple(Task(c, revenue=10.0) for c in "ABC")
     K0 = [[1.0, 5.0, 9.0], [INF, 1.0, 1.0], [1.0, INF, 1.0], [1.0, 1.0, INF]]
     K1 = [[4.0, 2.0, 10.0], [INF, 1.0, 1.0], [1.0, INF, 1.0], [1.0, 1.0, INF]]
-    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs={"r0": K0, "r1": K1}, horizon=1)
+    inst = Instance(
+        robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs={"r0": K0, "r1": K1}, horizon=1
+    )
     plan = check_against_brute_force(inst)
     assert plan.routes == {"r0": ("A",), "r1": ("B",)}
     assert plan.objective == approx(1.0 + 2.0 - 20.0)
@@ -182,10 +196,126 @@ def test_horizon_one_gives_each_robot_at_most_one_task() -> None:
 
 
 def test_no_tasks_gives_the_empty_plan() -> None:
-    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=(), costs=np.zeros((2, 1, 0)), horizon=2)
+    inst = Instance(
+        robots=(Robot("r0"), Robot("r1")), tasks=(), costs=np.zeros((2, 1, 0)), horizon=2
+    )
     plan = plan_for(inst)
     assert plan.status is Status.OPTIMAL
     assert plan.routes == {"r0": (), "r1": ()}
     assert plan.objective == approx(0.0)
     assert validate(inst, plan) == []
     assert brute_force(inst) == (0.0, {"r0": (), "r1": ()})
+
+
+# ------------------------------------------- thesis defects, documented here
+
+
+def two_task_cycle(revenue: float) -> Instance:
+    # p = 1: one task at most.  A -> B takes 6 and B -> A takes 20 (a cycle of 26).
+    tasks = (Task("A", revenue=revenue), Task("B", revenue=revenue))
+    K = np.array([[[1.0, 1.0], [1.0, 6.0], [20.0, 1.0]]])
+    return Instance(
+        robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=0.0, alpha_late=0.0, horizon=1
+    )
+
+
+def test_thesis_big_m_below_a_two_task_cycle_cuts_off_every_nonempty_plan() -> None:
+    # The thesis's M = t_now + rho n p = 25 exceeds every single move (<= 20) but not
+    # the cycle eta(A->B) + eta(B->A) = 26 that (5.19)/(5.24) (estimate of the
+    # unscheduled task) and (5.17) (relaxed unused arc back) close: scheduling
+    # either task is infeasible, so the thesis returns the empty plan.
+    inst = two_task_cycle(25.0)
+    assert brute_force(inst)[0] == approx(-24.0)
+    assert check_against_brute_force(inst).objective == approx(-24.0)
+    thesis = plan_for(inst, "thesis")
+    assert thesis.status is Status.OPTIMAL
+    assert thesis.routes == {"r": ()}
+    assert thesis.objective == approx(0.0)
+    assert validate(inst, thesis) == []
+    # With M = 26 the cycle fits and the thesis finds the optimum again.
+    ok = two_task_cycle(26.0)
+    thesis = plan_for(ok, "thesis")
+    assert evaluate(ok, thesis.routes, 1).objective == approx(brute_force(ok)[0])
+
+
+def test_thesis_is_infeasible_when_big_m_is_below_a_positive_diagonal() -> None:
+    # Revenue 0 gives M = t_now = 0 < eta_jj = 1: the self-pair row (5.17) with
+    # j1 = j2 reads -p1_j >= eta_jj - M, contradicting (5.12) p1_j >= 0 --
+    # even the empty plan is cut off.
+    inst = Instance(
+        robots=(Robot("r"),),
+        tasks=(Task("A", revenue=0.0),),
+        costs=np.array([[[1.0], [1.0]]]),
+        horizon=1,
+    )
+    assert check_against_brute_force(inst).routes == {"r": ()}
+    thesis = plan_for(inst, "thesis")
+    assert thesis.status is Status.INFEASIBLE
+    assert "(5.17)[i=0, j1=0, j2=0]" in thesis.explanation
+
+
+def test_thesis_lets_a_task_serve_as_a_waypoint_for_a_second_robot() -> None:
+    # Without the triangle inequality, r1 reaches t1 cheaply only through t0 (1 + 1
+    # instead of 10).  The thesis's y are not tied to x, so r1 may pass through t0,
+    # which r0 already does (revenue counted once): a duplicate the validator
+    # rejects, with a reported objective (-32) below the true optimum (-24).
+    X = 10.0
+    K0 = [[1.0, X, X], [1.0, X, 1.0], [X, 1.0, X], [X, X, 1.0]]
+    K1 = [[1.0, X, X], [1.0, 1.0, X], [X, 1.0, X], [X, X, 1.0]]
+    inst = Instance(
+        robots=(Robot("r0"), Robot("r1")),
+        tasks=tuple(Task(f"t{j}", revenue=12.0) for j in range(3)),
+        costs={"r0": K0, "r1": K1},
+        alpha_late=0.0,
+        horizon=2,
+    )
+    assert thesis_big_m_ok(inst)
+    assert check_against_brute_force(inst).objective == approx(-24.0)
+    thesis = plan_for(inst, "thesis")
+    assert thesis.status is Status.OPTIMAL
+    assert thesis.routes == {"r0": ("t0", "t2"), "r1": ("t0", "t1")}
+    assert thesis.objective == approx(-32.0)
+    problems = validate(inst, thesis)
+    assert "task t0 is scheduled twice (robots r0 and r1)" in problems
+    assert any(p.startswith("objective: reported -32") for p in problems)
+
+
+# ------------------------------------ solver tolerance vs validate tolerance
+
+
+def estimate_tolerance_instance() -> Instance:
+    # Found by hypothesis (shrunk).  The optimum leaves t2 out; its estimated
+    # lateness (3, times alpha_late = 5) goes through big-M rows.
+    K = [
+        [[1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]],
+        [[1.0, 6.0, 1.0], [1.0, INF, 1.0], [1.0, 1.0, 1.0], [2.0, 1.0, 1.0]],
+        [[1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 3.0], [1.0, 1.0, 1.0]],
+    ]
+    tasks = (Task("t0", revenue=0.0), Task("t1", revenue=15.0), Task("t2", revenue=1.0, t_max=1.0))
+    return Instance(
+        robots=tuple(Robot(f"r{i}") for i in range(3)),
+        tasks=tasks,
+        costs=np.array(K),
+        t_now=3.0,
+        alpha_idle=1.0,
+        alpha_late=5.0,
+        horizon=3,
+    )
+
+
+def test_exact_plan_is_optimal_where_the_reported_objective_carries_solver_tolerance() -> None:
+    inst = estimate_tolerance_instance()
+    best, _ = brute_force(inst)
+    assert best == approx(1.0)
+    plan = plan_for(inst)
+    assert plan.status is Status.OPTIMAL
+    got = evaluate(inst, plan.routes, inst.horizon)
+    assert got.violations == ()
+    assert got.objective == approx(best)
+    assert plan.objective == pytest.approx(best, abs=1e-4)
+
+
+def test_exact_plan_with_estimate_validates_at_default_tolerance() -> None:
+    inst = estimate_tolerance_instance()
+    plan = plan_for(inst)
+    assert validate(inst, plan) == []

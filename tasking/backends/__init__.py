@@ -65,9 +65,7 @@ def get_backend(name: str) -> Backend:
     if spec is None:
         raise ValueError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
     if not is_available(name):
-        how = (
-            f"pip install 'tasking[{spec.extra}]'" if spec.extra else f"pip install {spec.package}"
-        )
+        how = f"pip install 'tasking[{spec.extra}]'" if spec.extra else f"pip install {spec.package}"
         raise BackendUnavailableError(f"backend {name!r} needs the package {spec.package!r}: {how}")
     module = importlib.import_module(spec.module)
     backend: Backend = getattr(module, spec.cls)()

@@ -112,9 +112,7 @@ class HighsBackend:
     """
 
     name = "highs"
-    capabilities = Capabilities(
-        mip=True, callbacks=False, iis=True, mip_start=False, presolve_stats=True
-    )
+    capabilities = Capabilities(mip=True, callbacks=False, iis=True, mip_start=False, presolve_stats=True)
 
     def presolved_size(self, model: MilpModel, options: SolveOptions) -> tuple[int, int, int]:
         """Model size ``(rows, cols, nnz)`` after HiGHS presolve."""
@@ -154,9 +152,7 @@ class HighsBackend:
             h.passModel(_lp(model))
             run_status = h.run()
         except Exception as exc:  # solver-side failure, reported not raised
-            return SolverResult(
-                Status.ERROR, None, message=f"HiGHS failed: {exc}", presolved=presolved
-            )
+            return SolverResult(Status.ERROR, None, message=f"HiGHS failed: {exc}", presolved=presolved)
         elapsed = time.perf_counter() - start
         ms = h.getModelStatus()
         info = h.getInfo()
