@@ -17,10 +17,11 @@ from typing import Any, NoReturn
 
 from formulations import FORMULATION_NAMES
 from tasking.backends import BACKENDS, BackendUnavailableError, SolveOptions
+from tasking.commands import Command, CommandError, load_commands
 from tasking.instance import Instance, InstanceError
 from tasking.io import load_instance
 from tasking.plan import Plan, Status
-from tasking.planner import Planner
+from tasking.planner import POLICIES, Planner
 
 __all__ = ["main"]
 
@@ -90,6 +91,13 @@ def _add_solver_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gap", type=float, default=1e-6, help="relative MIP gap (default 1e-6)")
     p.add_argument("--threads", type=_positive_int, default=1, help="solver threads (default 1)")
     p.add_argument("--seed", type=int, default=0, help="solver random seed (default 0)")
+    p.add_argument(
+        "--on-infeasible",
+        default="reject",
+        choices=POLICIES,
+        help="when hard commands conflict: refuse the newest (reject), name the conflict "
+        "(explain) or violate at a price (slack)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
@@ -152,21 +160,14 @@ def _load(path: Path) -> Instance:
         raise _InputError(text if exc.field == str(path) else f"{path}: {text}") from None
 
 
-def _check_commands(path: Path | None) -> None:
+def _commands(path: Path | None) -> list[Command]:
     if path is None:
-        return
+        return []
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise _InputError(f"--commands {path}: cannot be read ({exc.strerror or exc})") from None
-    except json.JSONDecodeError as exc:
-        raise _InputError(f"--commands {path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    if not isinstance(data, list):
-        raise _InputError(f"--commands {path}: must be a JSON list of commands")
-    if data:
-        raise _InputError(
-            f"--commands {path}: supervisor commands are not supported yet; {len(data)} command(s) refused"
-        )
+        return load_commands(path)
+    except CommandError as exc:
+        text = str(exc)
+        raise _InputError(text if exc.field == str(path) else f"--commands {path}: {text}") from None
 
 
 def _options(args: argparse.Namespace, *, stats: bool = True) -> SolveOptions:
@@ -184,7 +185,7 @@ def _options(args: argparse.Namespace, *, stats: bool = True) -> SolveOptions:
 
 def _planner(args: argparse.Namespace, *, stats: bool = True) -> Planner:
     try:
-        return Planner(args.formulation, args.backend, _options(args, stats=stats))
+        return Planner(args.formulation, args.backend, _options(args, stats=stats), args.on_infeasible)
     except BackendUnavailableError as exc:
         raise _InputError(str(exc)) from None
 
@@ -212,6 +213,12 @@ def _print_plan(plan: Plan, inst: Instance) -> None:
     print(f"build {plan.build_seconds:.3f} s, solve {plan.solve_seconds:.3f} s")
     for line in plan.explanation:
         print(f"  infeasible: {line}")
+    for line in plan.refused:
+        print(f"  refused: {line}")
+    for label, amount in plan.violated:
+        print(f"  violated: {label} (by {amount:.6g})")
+    for line in plan.lapsed:
+        print(f"  lapsed: {line}")
 
 
 def _plan_json(plan: Plan) -> dict[str, Any]:
@@ -228,16 +235,20 @@ def _exit_code(status: Status) -> int:
 
 def _cmd_solve(args: argparse.Namespace) -> int:
     inst = _load(args.instance)
-    _check_commands(args.commands)
+    commands = _commands(args.commands)
     planner = _planner(args)
+    try:
+        planner.prepare(inst, commands)
+    except CommandError as exc:
+        raise _InputError(f"--commands {args.commands}: {exc}") from None
     if args.write_model is not None:
         from tasking.backends.highs import write_model
 
         try:
-            write_model(planner.build(inst, args.horizon), args.write_model)
+            write_model(planner.build(inst, args.horizon, commands), args.write_model)
         except (OSError, ValueError) as exc:
             raise _InputError(f"--write-model: {exc}") from None
-    plan = planner.solve(inst, args.horizon)
+    plan = planner.solve(inst, args.horizon, commands)
     if args.json:
         print(json.dumps(_plan_json(plan)))
     else:
@@ -293,9 +304,13 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     from tasking.mission import run_mission
 
     inst = _load(args.instance)
-    _check_commands(args.commands)
+    commands = _commands(args.commands)
     planner = _planner(args, stats=False)
-    res = run_mission(inst, planner, horizon=args.horizon, commit=args.commit)
+    try:
+        planner.prepare(inst, commands)
+        res = run_mission(inst, planner, horizon=args.horizon, commit=args.commit, commands=commands)
+    except CommandError as exc:
+        raise _InputError(f"--commands {args.commands}: {exc}") from None
     if args.json:
         print(json.dumps(res.to_dict()))
     else:

@@ -305,6 +305,7 @@ class CommandLog:
         forbid_stamp = np.full((n, m), -1, dtype=np.int64)
         forbid_src = np.full((n, m), -1, dtype=np.int64)
         int_stamp = np.full(n, -1, dtype=np.int64)
+        int_ever = np.full(n, -1, dtype=np.int64)  # a resume does not revive what an interrupt replaced
         int_src = np.full(n, -1, dtype=np.int64)
         soft_int = np.ones(n)
         types = np.array([t.type for t in instance.tasks], dtype=object)
@@ -361,7 +362,6 @@ class CommandLog:
                 else:
                     factor[ix] = c.factor
                     pref_stamp[ix] = stamp
-                    forbid_stamp[ix] = np.where(forbid_stamp[ix] >= 0, -1, forbid_stamp[ix])
             elif isinstance(c, Prefer):
                 ix = np.ix_(robots_of(c.robots, pos), tasks_of(c.tasks, c.task_types, pos))
                 factor[ix] = c.factor
@@ -369,7 +369,7 @@ class CommandLog:
             elif isinstance(c, Interrupt):
                 i = int(robots_of((c.robot,), pos)[0])
                 if c.hard:
-                    int_stamp[i], int_src[i] = stamp, pos
+                    int_stamp[i], int_src[i], int_ever[i] = stamp, pos, stamp
                 else:
                     soft_int[i] = c.factor
             elif isinstance(c, Resume):
@@ -425,9 +425,9 @@ class CommandLog:
         override = np.zeros((n, m), dtype=bool)
         for _pos, c, j, ri in assigns:
             stamp = int(c.stamp or 0)
-            holds = ri[
-                (stamp > np.where(forbidden[ri, j], forbid_stamp[ri, j], -1)) & (stamp > int_stamp[ri])
-            ]
+            # a newer forbid or interrupt replaced the assignment on the pair for good, even if a
+            # still newer prefer or resume later lifted that forbid or interrupt
+            holds = ri[(stamp > forbid_stamp[ri, j]) & (stamp > int_ever[ri])]
             if holds.size == 0:
                 lapsed.append(f"{c.label}: overridden by a newer forbid or interrupt")
                 continue

@@ -11,9 +11,11 @@ the step.  The mission ends when no task remains or a plan assigns none.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from tasking.command_log import CommandLog
+from tasking.commands import Command
 from tasking.instance import Instance
 from tasking.plan import Plan, evaluate
 from tasking.planner import Planner
@@ -115,6 +117,9 @@ class MissionResult:
                     if s.plan.model
                     else None,
                     "calc_seconds": s.plan.build_seconds + s.plan.solve_seconds,
+                    "refused": list(s.plan.refused),
+                    "lapsed": list(s.plan.lapsed),
+                    "explanation": list(s.plan.explanation),
                 }
                 for s in self.steps
             ],
@@ -128,6 +133,7 @@ def run_mission(
     horizon: int | None = None,
     commit: int | None = None,
     max_steps: int = 10_000,
+    commands: CommandLog | Sequence[Command] | None = None,
     prepare: Callable[[Instance, int], Instance] | None = None,
 ) -> MissionResult:
     """Run the rolling horizon until no task remains or none can be assigned.
@@ -145,14 +151,23 @@ def run_mission(
         (receding horizon); default: the whole plan.
     max_steps : int
         Safety cap on the number of steps.
+    commands : CommandLog or sequence of Command, optional
+        Supervisor commands, in force from the start: mission edits are
+        applied once, allocation commands at every step; a command about a
+        task that is already done lapses (thesis 7.4.2 assigns task 13 in
+        the first step this way).
     prepare : callable, optional
-        ``prepare(instance, step)`` returns the instance to plan at a step;
-        the hook through which supervisor commands will act.
+        ``prepare(instance, step)`` returns the instance to plan at a step
+        (a hook for scripted changes between steps).
     """
     if commit is not None and commit < 1:
         raise ValueError(f"commit must be >= 1, got {commit}")
     planner = planner or Planner()
     p = instance.horizon if horizon is None else horizon
+    log = commands if isinstance(commands, CommandLog) else CommandLog(tuple(commands or ()))
+    instance = log.apply_edits(instance).instance
+    allocation = CommandLog(log.allocation_commands)
+    done_all: list[str] = []
     current = instance
     executed_all: dict[str, list[str]] = {r.id: [] for r in instance.robots}
     steps: list[MissionStep] = []
@@ -160,7 +175,7 @@ def run_mission(
     status = "complete"
     while current.m and len(steps) < max_steps:
         to_plan = prepare(current, len(steps)) if prepare else current
-        plan = planner.solve(to_plan, p)
+        plan = planner.solve(to_plan, p, commands=allocation, done=done_all)
         calc += plan.build_seconds + plan.solve_seconds
         if not plan.status.has_plan:
             steps.append(MissionStep(len(steps), current.t_now, plan, {}, 0.0, current.t_now))
@@ -178,6 +193,7 @@ def run_mission(
         travel += ev.travel_cost
         for r, ts in executed.items():
             executed_all[r].extend(ts)
+        done_all.extend(done)
         positions = {r: ts[-1] for r, ts in executed.items() if ts}
         current = current.advance(done, positions, t_end)
     if current.m and status == "complete":

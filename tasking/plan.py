@@ -215,9 +215,16 @@ class Plan:
     build_seconds, solve_seconds : float
         Time to build the model and to solve it.
     explanation : tuple of str
-        Why no plan exists, when infeasible (rows named by their labels).
+        Why no plan exists, when infeasible: the conflicting supervisor
+        commands, or the rows of the infeasible subsystem.
     message : str
         Solver's own status text.
+    refused : tuple of str
+        Commands refused by the ``reject`` policy, with what they conflict with.
+    violated : tuple of (str, float)
+        Commands violated under the ``slack`` policy, with the total violation.
+    lapsed : tuple of str
+        Commands that no longer apply (overridden, or about done tasks).
     """
 
     status: Status
@@ -239,6 +246,9 @@ class Plan:
     solve_seconds: float = 0.0
     explanation: tuple[str, ...] = ()
     message: str = ""
+    refused: tuple[str, ...] = ()
+    violated: tuple[tuple[str, float], ...] = ()
+    lapsed: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready dictionary (``inf``/``nan`` become ``None``)."""
@@ -274,6 +284,9 @@ class Plan:
             "build_seconds": self.build_seconds,
             "solve_seconds": self.solve_seconds,
             "explanation": list(self.explanation),
+            "refused": list(self.refused),
+            "violated": [{"command": c, "amount": v} for c, v in self.violated],
+            "lapsed": list(self.lapsed),
             "message": self.message,
         }
 

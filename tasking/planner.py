@@ -1,17 +1,78 @@
-"""Planning one horizon: instance -> formulation -> backend -> validated plan."""
+"""Planning one horizon: instance + commands -> formulation -> backend -> plan.
+
+Supervisor commands enter in two ways (thesis Figure 5.6): soft ones change
+costs and deadlines of the instance that is planned
+(:meth:`Directives.apply`), hard ones become labelled rows of the MILP
+(:mod:`formulations.requirements`).  When the hard commands cannot all hold,
+the ``on_infeasible`` policy decides:
+
+- ``"reject"`` (default): find a minimal set of conflicting commands, refuse
+  the newest of them, and repeat until a plan exists; the refused commands
+  are listed in :attr:`Plan.refused`.
+- ``"explain"``: return the infeasible result with a minimal set of
+  conflicting commands in :attr:`Plan.explanation`, in the supervisor's
+  words.  The solver's IIS narrows the candidates where it has one;
+  deletion filtering over the commands (feasibility re-solves) makes the set
+  minimal and covers integer infeasibility that an LP IIS cannot see.
+- ``"slack"``: every hard row gets a penalised slack; the plan reports which
+  commands were violated and by how much in :attr:`Plan.violated`.
+"""
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
 
 from formulations import get_formulation
 from formulations.model import MilpModel
+from formulations.requirements import Requirement
 from tasking.backends import SolveOptions, get_backend
+from tasking.backends.base import SolverResult
+from tasking.command_log import CommandLog, Directives
+from tasking.commands import Command
 from tasking.instance import Instance
-from tasking.plan import ModelStats, Plan, evaluate
+from tasking.plan import ModelStats, Plan, Status, evaluate
 
-__all__ = ["Planner", "solve"]
+__all__ = ["POLICIES", "Planner", "Prepared", "solve"]
+
+Policy = Literal["reject", "explain", "slack"]
+POLICIES: tuple[Policy, ...] = ("reject", "explain", "slack")
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """What is actually planned once commands are applied.
+
+    Attributes
+    ----------
+    instance : Instance
+        The edited instance with soft cost factors and deadlines applied;
+        plans are evaluated and validated against it.
+    directives : Directives
+        The resolved commands (hard ones are checked by
+        :meth:`Directives.violations`).
+    requirements : list of Requirement
+        The MILP rows of the hard commands.
+    """
+
+    instance: Instance
+    directives: Directives
+    requirements: list[Requirement]
+
+
+def _as_log(commands: CommandLog | Sequence[Command] | None) -> CommandLog:
+    if commands is None:
+        return CommandLog()
+    return commands if isinstance(commands, CommandLog) else CommandLog(tuple(commands))
+
+
+def _describe_row(model: MilpModel, row: int) -> str:
+    name, label = model.row_name(row), model.row_label(row)
+    return name if name.startswith(label) else f"{name} (from {label})"
 
 
 @dataclass(frozen=True)
@@ -26,91 +87,242 @@ class Planner:
         Solver backend name (``"highs"``).
     options : SolveOptions
         Time limit, gap, threads, seed.
+    on_infeasible : {"reject", "explain", "slack"}
+        What to do when hard commands conflict (module docstring).
     """
 
     formulation: str = "exact"
     backend: str = "highs"
     options: SolveOptions = SolveOptions()
+    on_infeasible: Policy = "reject"
 
     def __post_init__(self) -> None:
         get_formulation(self.formulation)  # fail early on a bad name
         get_backend(self.backend)
+        if self.on_infeasible not in POLICIES:
+            raise ValueError(
+                f"on_infeasible must be one of {', '.join(POLICIES)}, got {self.on_infeasible!r}"
+            )
 
-    def build(self, instance: Instance, horizon: int | None = None) -> MilpModel:
-        """Build (without solving) the model for ``instance``."""
-        return get_formulation(self.formulation).build(instance.arrays(horizon))
+    def prepare(
+        self,
+        instance: Instance,
+        commands: CommandLog | Sequence[Command] | None = None,
+        done: Collection[str] = (),
+    ) -> Prepared:
+        """Apply mission edits, resolve recency and translate the commands."""
+        log = _as_log(commands)
+        edited = log.apply_edits(instance).instance
+        directives = log.resolve(edited, done)
+        return Prepared(directives.apply(edited), directives, directives.requirements())
 
-    def solve(self, instance: Instance, horizon: int | None = None) -> Plan:
+    def build(
+        self,
+        instance: Instance,
+        horizon: int | None = None,
+        commands: CommandLog | Sequence[Command] | None = None,
+    ) -> MilpModel:
+        """Build (without solving) the model for ``instance`` and ``commands``."""
+        prep = self.prepare(instance, commands)
+        return get_formulation(self.formulation).build(prep.instance.arrays(horizon), prep.requirements)
+
+    def solve(
+        self,
+        instance: Instance,
+        horizon: int | None = None,
+        commands: CommandLog | Sequence[Command] | None = None,
+        done: Collection[str] = (),
+    ) -> Plan:
         """Plan ``instance`` over ``horizon`` (default: the instance's).
+
+        Parameters
+        ----------
+        instance : Instance
+            The problem.
+        horizon : int, optional
+            Planning horizon p.
+        commands : CommandLog or sequence of Command, optional
+            Supervisor commands in force.
+        done : collection of str
+            Tasks already completed (commands about them lapse).
 
         Returns
         -------
         Plan
-            Routes, figures recomputed from the routes, the solver's objective
-            and bound, model size and timings.  ``objective`` is what the solver
-            reported, so :func:`tasking.plan.validate` can compare it with the
-            recomputation.
+            Routes and figures recomputed from them on the prepared instance
+            (:meth:`prepare`), the solver's objective and bound, model size,
+            timings, and what the infeasibility policy did.
         """
+        prep = self.prepare(instance, commands, done)
+        plan = self._solve_prepared(prep, horizon, prep.requirements)
+        lapsed = prep.directives.lapsed
+        if plan.status is not Status.INFEASIBLE or not prep.requirements:
+            return replace(plan, lapsed=lapsed)
+        if self.on_infeasible == "slack":
+            penalty = _slack_penalty(prep.instance, plan.horizon)
+            soft = [replace(r, slack=penalty) for r in prep.requirements]
+            return replace(self._solve_prepared(prep, horizon, soft), lapsed=lapsed)
+        conflict = self.conflict(prep, horizon)
+        if self.on_infeasible == "explain":
+            words = tuple(f"conflicting command: {c}" for c in conflict) or plan.explanation
+            return replace(plan, explanation=words, lapsed=lapsed)
+        refused: list[str] = []
+        reqs = list(prep.requirements)
+        while conflict:
+            newest = max(conflict, key=lambda lab: _stamp_of(prep.directives, lab))
+            refused.append(f"{newest}: conflicts with {', '.join(c for c in conflict if c != newest)}")
+            reqs = [r for r in reqs if r.label != newest]
+            plan = self._solve_prepared(prep, horizon, reqs)
+            if plan.status is not Status.INFEASIBLE:
+                break
+            conflict = self._minimal_conflict(prep, horizon, reqs, {r.label for r in reqs})
+        return replace(plan, refused=tuple(refused), lapsed=lapsed)
+
+    def conflict(self, prep: Prepared, horizon: int | None = None) -> list[str]:
+        """A minimal set of command labels whose hard forms cannot all hold."""
+        reqs = prep.requirements
+        candidates = {r.label for r in reqs}
+        model = self._model(prep, horizon, reqs)
+        res = get_backend(self.backend).solve(
+            _feasibility(model), replace(self.options, presolve_stats=False)
+        )
+        if res.status is not Status.INFEASIBLE:
+            return []
+        in_iis = {model.row_label(r) for r in res.iis_rows} & candidates
+        if in_iis and self._infeasible(prep, horizon, [r for r in reqs if r.label in in_iis]):
+            candidates = in_iis  # the LP conflict already explains it
+        return self._minimal_conflict(prep, horizon, reqs, candidates)
+
+    def _minimal_conflict(
+        self, prep: Prepared, horizon: int | None, reqs: list[Requirement], candidates: set[str]
+    ) -> list[str]:
+        # deletion filter, newest first, so the oldest commands explain the conflict
+        keep = sorted(candidates, key=lambda lab: _stamp_of(prep.directives, lab), reverse=True)
+        for lab in list(keep):
+            trial = [r for r in reqs if r.label in keep and r.label != lab]
+            if self._infeasible(prep, horizon, trial):
+                keep.remove(lab)
+        return sorted(keep, key=lambda lab: _stamp_of(prep.directives, lab))
+
+    def _infeasible(self, prep: Prepared, horizon: int | None, reqs: list[Requirement]) -> bool:
+        model = _feasibility(self._model(prep, horizon, reqs))
+        res = get_backend(self.backend).solve(model, replace(self.options, presolve_stats=False))
+        return res.status is Status.INFEASIBLE
+
+    def _model(self, prep: Prepared, horizon: int | None, reqs: Sequence[Requirement]) -> MilpModel:
+        return get_formulation(self.formulation).build(prep.instance.arrays(horizon), reqs)
+
+    def _solve_prepared(self, prep: Prepared, horizon: int | None, reqs: Sequence[Requirement]) -> Plan:
+        instance = prep.instance
         form = get_formulation(self.formulation)
         backend = get_backend(self.backend)
         data = instance.arrays(horizon)
         t0 = time.perf_counter()
-        model = form.build(data)
+        model = form.build(data, reqs)
         build_seconds = time.perf_counter() - t0
         res = backend.solve(model, self.options)
-        pres = res.presolved
-        stats = ModelStats(
-            model.num_rows,
-            model.num_cols,
-            model.nnz,
-            *(pres if pres is not None else (None, None, None)),
+        return _plan_from(
+            instance,
+            data.horizon,
+            form.name,
+            backend.name,
+            model,
+            res,
+            build_seconds,
+            form.decode(data, model, res.x) if res.x is not None and res.status.has_plan else None,
         )
+
+
+def _plan_from(
+    instance: Instance,
+    horizon: int,
+    formulation: str,
+    backend: str,
+    model: MilpModel,
+    res: SolverResult,
+    build_seconds: float,
+    idx_routes: list[list[int]] | None,
+) -> Plan:
+    pres = res.presolved
+    stats = ModelStats(
+        model.num_rows, model.num_cols, model.nnz, *(pres if pres is not None else (None, None, None))
+    )
+    common = dict(
+        status=res.status,
+        bound=res.bound,
+        gap=res.gap,
+        horizon=horizon,
+        formulation=formulation,
+        backend=backend,
+        model=stats,
+        build_seconds=build_seconds,
+        solve_seconds=res.solve_seconds,
+        message=res.message,
+    )
+    if idx_routes is None or res.x is None:
+        explanation = tuple(dict.fromkeys(_describe_row(model, r) for r in res.iis_rows))
         empty = {r.id: () for r in instance.robots}
-        common = dict(
-            status=res.status,
-            bound=res.bound,
-            gap=res.gap,
-            horizon=data.horizon,
-            formulation=form.name,
-            backend=backend.name,
-            model=stats,
-            build_seconds=build_seconds,
-            solve_seconds=res.solve_seconds,
-            message=res.message,
-        )
-        if res.x is None or not res.status.has_plan:
-            explanation = tuple(dict.fromkeys(_describe_row(model, r) for r in res.iis_rows))
-            return Plan(routes=empty, explanation=explanation, **common)  # type: ignore[arg-type]
-        idx_routes = form.decode(data, model, res.x)
-        routes = {
-            r.id: tuple(instance.tasks[j].id for j in idx_routes[i]) for i, r in enumerate(instance.robots)
-        }
-        ev = evaluate(instance, routes, data.horizon)
-        return Plan(
-            routes=routes,
-            completion_times=ev.completion_times,
-            idle=ev.idle,
-            lateness=ev.lateness,
-            estimated_lateness=ev.estimated_lateness,
-            travel_cost=ev.travel_cost,
-            revenue=ev.revenue,
-            objective=res.objective,
-            **common,  # type: ignore[arg-type]
-        )
+        return Plan(routes=empty, explanation=explanation, **common)  # type: ignore[arg-type]
+    routes = {r.id: tuple(instance.tasks[j].id for j in idx_routes[i]) for i, r in enumerate(instance.robots)}
+    ev = evaluate(instance, routes, horizon)
+    violated = _slack_violations(model, res.x)
+    return Plan(
+        routes=routes,
+        completion_times=ev.completion_times,
+        idle=ev.idle,
+        lateness=ev.lateness,
+        estimated_lateness=ev.estimated_lateness,
+        travel_cost=ev.travel_cost,
+        revenue=ev.revenue,
+        objective=res.objective - _slack_cost(model, res.x),
+        violated=violated,
+        **common,  # type: ignore[arg-type]
+    )
 
 
-def _describe_row(model: MilpModel, row: int) -> str:
-    name, label = model.row_name(row), model.row_label(row)
-    return name if name.startswith(label) else f"{name} (from {label})"
+def _slack_blocks(model: MilpModel) -> list[tuple[str, int, int]]:
+    return [(b.label, b.start, b.stop) for b in model.col_blocks if b.name.startswith("slack")]
+
+
+def _slack_cost(model: MilpModel, x: np.ndarray) -> float:
+    return float(sum(model.c[a:b] @ x[a:b] for _, a, b in _slack_blocks(model)))
+
+
+def _slack_violations(model: MilpModel, x: np.ndarray) -> tuple[tuple[str, float], ...]:
+    by_label: dict[str, float] = {}
+    for label, a, b in _slack_blocks(model):
+        by_label[label] = by_label.get(label, 0.0) + float(np.abs(x[a:b]).sum())
+    return tuple((lab, v) for lab, v in by_label.items() if v > 1e-6)
+
+
+def _slack_penalty(instance: Instance, horizon: int) -> float:
+    """A price per unit of violation above any objective a plan can reach."""
+    finite = instance.costs[np.isfinite(instance.costs)]
+    scale = float(finite.max()) if finite.size else 1.0
+    revenue = float(sum(t.revenue for t in instance.tasks))
+    return 1e3 * (1.0 + scale * horizon * instance.n + revenue)
+
+
+def _feasibility(model: MilpModel) -> MilpModel:
+    """The same constraints with a zero objective: any feasible point is optimal."""
+    return replace(model, c=np.zeros_like(model.c))
+
+
+def _stamp_of(directives: Directives, label: str) -> int:
+    return directives.labels.index(label) if label in directives.labels else -1
 
 
 def solve(
     instance: Instance,
     *,
     horizon: int | None = None,
+    commands: CommandLog | Sequence[Command] | None = None,
     formulation: str = "exact",
     backend: str = "highs",
     options: SolveOptions | None = None,
+    on_infeasible: Policy = "reject",
 ) -> Plan:
-    """Plan one horizon; shorthand for ``Planner(...).solve(instance, horizon)``."""
-    return Planner(formulation, backend, options or SolveOptions()).solve(instance, horizon)
+    """Plan one horizon; shorthand for ``Planner(...).solve(instance, horizon, commands)``."""
+    return Planner(formulation, backend, options or SolveOptions(), on_infeasible).solve(
+        instance, horizon, commands
+    )

@@ -86,19 +86,70 @@ def test_bad_input_is_one_line_exit_1(capsys, tmp_path, argv, needle):
     assert "Traceback" not in err
 
 
-def test_commands_are_refused_until_supported(capsys, tmp_path):
-    cmds = tmp_path / "cmds.json"
-    cmds.write_text(json.dumps([{"command": "assign", "task": "t1", "robot": "a"}]))
-    code, out, err = run(capsys, "solve", TWO, "--commands", str(cmds))
-    assert code == 1 and "not supported yet" in err and "1 command(s)" in err
-    empty = tmp_path / "none.json"
-    empty.write_text("[]")
-    code, out, err = run(capsys, "solve", TWO, "--commands", str(empty), "--json")
-    assert code == 0 and json.loads(out)["status"] == "optimal"
-    notlist = tmp_path / "obj.json"
-    notlist.write_text("{}")
-    code, _, err = run(capsys, "solve", TWO, "--commands", str(notlist))
-    assert code == 1 and "JSON list" in err
+def write(tmp_path, name, data):
+    path = tmp_path / name
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+def test_solve_with_commands(capsys, tmp_path):
+    cmds = write(tmp_path, "c.json", [{"kind": "assign", "task": "t1", "robot": "a", "within_first": 1}])
+    code, out, err = run(capsys, "solve", TWO, "--commands", cmds, "--json")
+    data = json.loads(out)
+    assert code == 0, err
+    assert data["routes"]["a"][0] == "t1"
+    assert data["refused"] == [] and data["lapsed"] == []
+
+
+def test_conflicting_commands_exit_2_with_explanation(capsys, tmp_path):
+    cmds = write(tmp_path, "c.json", [
+        {"kind": "assign", "task": "t1", "robot": "a", "within_first": 1},
+        {"kind": "forbid", "robots": ["a"], "tasks": ["t1"]},
+        {"kind": "assign", "task": "t1", "robot": "a"},
+        {"kind": "assign", "task": "t1", "robot": "b"},
+    ])
+    code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--on-infeasible", "explain", "--json")
+    data = json.loads(out)
+    assert code == 2 and data["status"] == "infeasible"
+    assert data["explanation"] == [
+        "conflicting command: #2 assign t1 to a",
+        "conflicting command: #3 assign t1 to b",
+    ]
+    code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--json")
+    data = json.loads(out)
+    assert code == 0 and data["status"] == "optimal" and "t1" in data["routes"]["a"]
+    assert data["lapsed"] == ["#0 assign t1 to a within its first 1: overridden by a newer forbid or interrupt"]
+    assert len(data["refused"]) == 1 and data["refused"][0].startswith("#3 assign t1 to b")
+    code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--on-infeasible", "slack", "--json")
+    data = json.loads(out)
+    assert code == 0 and len(data["violated"]) == 1
+
+
+@pytest.mark.parametrize(
+    ("commands", "needle"),
+    [
+        ({"kind": "assign"}, "must be a JSON list"),
+        ([{"kind": "teleport", "robot": "a"}], "commands[0].kind: unknown kind 'teleport'"),
+        ([{"kind": "assign", "task": "t9", "robot": "a"}], "unknown task 't9'"),
+        ([{"kind": "interrupt", "robot": "zz"}], "unknown robot 'zz'"),
+        ([{"kind": "forbid", "task_types": ["nope"]}], "no task has type 'nope'"),
+        ([{"kind": "assign", "task": "t1", "within_first": 0}], "commands[0].within_first"),
+    ],
+)
+def test_bad_commands_are_one_line_errors(capsys, tmp_path, commands, needle):
+    path = write(tmp_path, "c.json", commands)
+    code, out, err = run(capsys, "solve", TWO, "--commands", path)
+    assert code == 1 and out == ""
+    assert len(err.strip().splitlines()) == 1 and needle in err, err
+
+
+def test_mission_with_commands_lapses_after_the_task_is_done(capsys, tmp_path):
+    cmds = write(tmp_path, "c.json", [{"kind": "assign", "task": "t4", "robot": "b", "within_first": 1}])
+    code, out, _ = run(capsys, "mission", TWO, "--horizon", "1", "--commands", cmds, "--json")
+    data = json.loads(out)
+    assert code == 0
+    assert data["steps"][0]["executed"]["b"] == ["t4"]
+    assert data["steps"][1]["lapsed"] == ["#0 assign t4 to b within its first 1: task t4 is done"]
 
 
 def test_stats_json_for_thesis_matches_table_7_1_columns(capsys):
