@@ -9,6 +9,23 @@ Nothing is imported from a solver package until a solve needs it.
 from __future__ import annotations
 
 from tasking.backends import SolveOptions, available_backends, get_backend
+from tasking.command_log import CommandLog, Directives, MissionState
+from tasking.commands import (
+    AddTask,
+    Assign,
+    Command,
+    CommandError,
+    DeleteTask,
+    ExcludeSequence,
+    Forbid,
+    Group,
+    Interrupt,
+    ModifyTask,
+    Prefer,
+    Resume,
+    UnlockTask,
+    load_commands,
+)
 from tasking.instance import Instance, InstanceError, Robot, Task
 from tasking.io import instance_from_dict, instance_to_dict, load_instance, save_instance
 from tasking.mission import MissionResult, MissionStep, run_mission
@@ -16,6 +33,23 @@ from tasking.plan import Evaluation, ModelStats, Plan, Status, evaluate, validat
 from tasking.planner import Planner, solve
 
 __all__ = [
+    "AddTask",
+    "Assign",
+    "Command",
+    "CommandError",
+    "CommandLog",
+    "DeleteTask",
+    "Directives",
+    "ExcludeSequence",
+    "Forbid",
+    "Group",
+    "Interrupt",
+    "MissionState",
+    "ModifyTask",
+    "Prefer",
+    "Resume",
+    "UnlockTask",
+    "load_commands",
     "Evaluation",
     "Instance",
     "InstanceError",

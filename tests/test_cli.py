@@ -21,8 +21,16 @@ def test_solve_json_has_the_documented_keys(capsys):
     code, out, err = run(capsys, "solve", TWO, "--json")
     assert code == 0, err
     data = json.loads(out)
-    for key in ("status", "objective", "routes", "completion_times", "model", "solve_seconds",
-                "backend", "formulation"):
+    for key in (
+        "status",
+        "objective",
+        "routes",
+        "completion_times",
+        "model",
+        "solve_seconds",
+        "backend",
+        "formulation",
+    ):
         assert key in data
     assert data["status"] == "optimal"
     assert data["objective"] == pytest.approx(-29.0)
@@ -72,8 +80,10 @@ def test_solve_human_output_lists_routes(capsys):
 )
 def test_bad_input_is_one_line_exit_1(capsys, tmp_path, argv, needle):
     nan = tmp_path / "nan.json"
-    nan.write_text('{"robots": [{"id": "a"}], "tasks": [{"id": "t"}, {"id": "u"}],'
-                   ' "costs": {"a": [[1, NaN], [0, 1], [1, 0]]}}')
+    nan.write_text(
+        '{"robots": [{"id": "a"}], "tasks": [{"id": "t"}, {"id": "u"}],'
+        ' "costs": {"a": [[1, NaN], [0, 1], [1, 0]]}}'
+    )
     notjson = tmp_path / "bad.json"
     notjson.write_text("{robots")
     argv = [a.format(nan=nan, notjson=notjson) for a in argv]
@@ -102,12 +112,16 @@ def test_solve_with_commands(capsys, tmp_path):
 
 
 def test_conflicting_commands_exit_2_with_explanation(capsys, tmp_path):
-    cmds = write(tmp_path, "c.json", [
-        {"kind": "assign", "task": "t1", "robot": "a", "within_first": 1},
-        {"kind": "forbid", "robots": ["a"], "tasks": ["t1"]},
-        {"kind": "assign", "task": "t1", "robot": "a"},
-        {"kind": "assign", "task": "t1", "robot": "b"},
-    ])
+    cmds = write(
+        tmp_path,
+        "c.json",
+        [
+            {"kind": "assign", "task": "t1", "robot": "a", "within_first": 1},
+            {"kind": "forbid", "robots": ["a"], "tasks": ["t1"]},
+            {"kind": "assign", "task": "t1", "robot": "a"},
+            {"kind": "assign", "task": "t1", "robot": "b"},
+        ],
+    )
     code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--on-infeasible", "explain", "--json")
     data = json.loads(out)
     assert code == 2 and data["status"] == "infeasible"
@@ -118,7 +132,9 @@ def test_conflicting_commands_exit_2_with_explanation(capsys, tmp_path):
     code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--json")
     data = json.loads(out)
     assert code == 0 and data["status"] == "optimal" and "t1" in data["routes"]["a"]
-    assert data["lapsed"] == ["#0 assign t1 to a within its first 1: overridden by a newer forbid or interrupt"]
+    assert data["lapsed"] == [
+        "#0 assign t1 to a within its first 1: overridden by a newer forbid or interrupt"
+    ]
     assert len(data["refused"]) == 1 and data["refused"][0].startswith("#3 assign t1 to b")
     code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--on-infeasible", "slack", "--json")
     data = json.loads(out)
@@ -153,8 +169,16 @@ def test_mission_with_commands_lapses_after_the_task_is_done(capsys, tmp_path):
 
 
 def test_stats_json_for_thesis_matches_table_7_1_columns(capsys):
-    code, out, _ = run(capsys, "stats", str(ROOT / "instances" / "two_rooms.json"),
-                       "--formulation", "thesis", "--horizons", "1-3", "--json")
+    code, out, _ = run(
+        capsys,
+        "stats",
+        str(ROOT / "instances" / "two_rooms.json"),
+        "--formulation",
+        "thesis",
+        "--horizons",
+        "1-3",
+        "--json",
+    )
     assert code == 0
     rows = json.loads(out)
     assert [r["horizon"] for r in rows] == [1, 2, 3]
@@ -197,10 +221,15 @@ def test_thesis_big_m_makes_zero_revenue_infeasible_and_explains_it(capsys, tmp_
     """Defect (b): with rho = 0 the thesis's M = t_now + rho*n*p is 0, so (5.17) binds
     for every ordered pair and the model is infeasible; the exact model is not."""
     path = tmp_path / "zero.json"
-    path.write_text(json.dumps({
-        "horizon": 2, "robots": [{"id": "r", "location": [0, 0]}],
-        "tasks": [{"id": "a", "location": [1, 0]}, {"id": "b", "location": [2, 0]}],
-    }))
+    path.write_text(
+        json.dumps(
+            {
+                "horizon": 2,
+                "robots": [{"id": "r", "location": [0, 0]}],
+                "tasks": [{"id": "a", "location": [1, 0]}, {"id": "b", "location": [2, 0]}],
+            }
+        )
+    )
     code, out, _ = run(capsys, "solve", str(path), "--formulation", "thesis", "--json")
     data = json.loads(out)
     assert code == 2 and data["status"] == "infeasible"

@@ -41,7 +41,9 @@ def resolve(*cmds, done=()):
 
 
 def test_forbid_then_prefer_means_prefer_and_back():
-    d = resolve(Forbid(robots=("r0",), task_types=("victim",)), Prefer(robots=("r0",), tasks=("a",), factor=0.5))
+    d = resolve(
+        Forbid(robots=("r0",), task_types=("victim",)), Prefer(robots=("r0",), tasks=("a",), factor=0.5)
+    )
     assert not d.forbidden[0, 0] and d.cost_factor[0, 0] == 0.5
     assert d.forbidden[0, 2]  # the pair the prefer did not touch stays forbidden
     d = resolve(Prefer(robots=("r0",), tasks=("a",), factor=0.5), Forbid(robots=("r0",), tasks=("a",)))
@@ -103,11 +105,13 @@ def test_unknown_ids_are_named():
 
 
 def test_mission_edits_add_delete_modify():
-    log = CommandLog((
-        AddTask(task=Task("d", "explore", revenue=5, location=(4.0, 0.0))),
-        DeleteTask(task="a"),
-        ModifyTask(task="b", set={"t_max": 12.0, "location": (2.0, 1.0)}),
-    ))
+    log = CommandLog(
+        (
+            AddTask(task=Task("d", "explore", revenue=5, location=(4.0, 0.0))),
+            DeleteTask(task="a"),
+            ModifyTask(task="b", set={"t_max": 12.0, "location": (2.0, 1.0)}),
+        )
+    )
     st = log.apply_edits(inst())
     assert [t.id for t in st.instance.tasks] == ["b", "c", "d"]
     b = st.instance.tasks[0]
@@ -118,7 +122,9 @@ def test_mission_edits_add_delete_modify():
 
 def test_add_task_with_explicit_costs():
     base = Instance(robots=(Robot("r"),), tasks=(Task("a"),), costs=[[[3.0], [0.0]]])
-    st = MissionState(base).apply(AddTask(task=Task("n"), costs_from={"r": [4.0, 2.0]}, costs_to={"r": [1.0]}))
+    st = MissionState(base).apply(
+        AddTask(task=Task("n"), costs_from={"r": [4.0, 2.0]}, costs_to={"r": [1.0]})
+    )
     assert st.instance.costs[0].tolist() == [[3.0, 4.0], [0.0, 2.0], [1.0, 0.0]]
     with pytest.raises(CommandError, match="needs costs_from and costs_to"):
         MissionState(base).apply(AddTask(task=Task("n")))

@@ -23,12 +23,16 @@ FORMULATIONS = ("exact", "thesis")
 def figure_5_5() -> Instance:
     """Robot R and tasks 1, 2, 3: planning two steps ahead picks 1 -> 2."""
     inf = math.inf
-    K = np.array([[
-        [2.0, 5.0, 4.0],   # from R
-        [inf, 1.0, 6.0],   # after 1
-        [1.0, inf, 6.0],   # after 2
-        [5.0, 6.0, inf],   # after 3
-    ]])
+    K = np.array(
+        [
+            [
+                [2.0, 5.0, 4.0],  # from R
+                [inf, 1.0, 6.0],  # after 1
+                [1.0, inf, 6.0],  # after 2
+                [5.0, 6.0, inf],  # after 3
+            ]
+        ]
+    )
     tasks = tuple(Task(str(k), revenue=10.0) for k in (1, 2, 3))
     return Instance(robots=(Robot("R"),), tasks=tasks, costs=K, horizon=2, name="figure-5.5")
 
@@ -69,7 +73,9 @@ def test_figure_5_5_cost_change_is_not_enough_but_within_first_is(formulation):
 def line(n_tasks: int = 5) -> Instance:
     robots = (Robot("a", "uav", location=(0.0, 0.0)), Robot("b", "ugv", location=(10.0, 0.0)))
     tasks = tuple(
-        Task(f"t{k}", "victim" if k % 2 else "explore", revenue=30.0, location=(2.0 * k, 1.0), service_time=1.0)
+        Task(
+            f"t{k}", "victim" if k % 2 else "explore", revenue=30.0, location=(2.0 * k, 1.0), service_time=1.0
+        )
         for k in range(n_tasks)
     )
     return Instance(robots=robots, tasks=tasks, horizon=3, name="line")
@@ -100,8 +106,11 @@ def test_each_hard_command_holds(formulation):
         plan = holds(p, inst, [Group(tasks=("t0", "t4"))])
         assert any({"t0", "t4"} <= set(r) for r in plan.routes.values())
     plan = holds(p, inst, [ExcludeSequence(pairs=(("t0", "t1"), ("t1", "t0")))])
-    assert all(("t0", "t1") != pair and ("t1", "t0") != pair
-               for r in plan.routes.values() for pair in zip(r[:-1], r[1:], strict=False))
+    assert all(
+        pair != ("t0", "t1") and pair != ("t1", "t0")
+        for r in plan.routes.values()
+        for pair in zip(r[:-1], r[1:], strict=False)
+    )
 
 
 def test_group_counts_tasks_in_exact_but_transitions_in_thesis():
@@ -136,8 +145,13 @@ def test_deadline_assignment_holds_and_builds_times_in_exact():
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_every_command_row_carries_its_label(formulation):
     inst = line()
-    log = CommandLog((Assign(task="t2", robot="a"), Forbid(robots=("a",), tasks=("t0",)),
-                      ExcludeSequence(pairs=(("t2", "t3"),))))
+    log = CommandLog(
+        (
+            Assign(task="t2", robot="a"),
+            Forbid(robots=("a",), tasks=("t0",)),
+            ExcludeSequence(pairs=(("t2", "t3"),)),
+        )
+    )
     model = Planner(formulation).build(inst, commands=log)
     labels = {model.row_label(r) for r in range(model.num_rows)}
     assert {c.label for c in log.commands} <= labels
@@ -193,8 +207,12 @@ def test_integer_only_conflict_is_found_by_deletion_filtering():
 
 def test_soft_commands_change_costs_not_feasibility():
     inst = line()
-    soft = [Assign(task="t4", robot="a", hard=False), Forbid(robots=("a",), hard=False),
-            Group(tasks=("t0", "t1", "t2", "t3"), hard=False), Interrupt(robot="b", hard=False)]
+    soft = [
+        Assign(task="t4", robot="a", hard=False),
+        Forbid(robots=("a",), hard=False),
+        Group(tasks=("t0", "t1", "t2", "t3"), hard=False),
+        Interrupt(robot="b", hard=False),
+    ]
     prep = Planner().prepare(inst, soft)
     assert prep.requirements == []
     plan = Planner().solve(inst, commands=soft)
@@ -207,26 +225,37 @@ def command_sets(draw: st.DrawFn, conflict_prone: bool = False):
     seed = draw(st.integers(0, 10_000))
     rng = np.random.default_rng(seed)
     robots = (Robot("a"), Robot("b"))
-    tasks = tuple(Task(f"t{k}", "x" if k % 2 else "y", revenue=float(rng.integers(5, 30))) for k in range(n_tasks))
+    tasks = tuple(
+        Task(f"t{k}", "x" if k % 2 else "y", revenue=float(rng.integers(5, 30))) for k in range(n_tasks)
+    )
     K = rng.uniform(1, 20, size=(2, n_tasks + 1, n_tasks)).round()
     inst = Instance(robots=robots, tasks=tasks, costs=K, horizon=draw(st.integers(1, 3)))
     ids = [t.id for t in tasks]
     cmd = st.one_of(
-        st.builds(Assign, task=st.sampled_from(ids), robot=st.sampled_from(["a", "b", None]),
-                  within_first=st.sampled_from([None, 1, 2])),
-        st.builds(Forbid, robots=st.sampled_from([("a",), ("b",), None]),
-                  tasks=st.sampled_from([(i,) for i in ids])),
+        st.builds(
+            Assign,
+            task=st.sampled_from(ids),
+            robot=st.sampled_from(["a", "b", None]),
+            within_first=st.sampled_from([None, 1, 2]),
+        ),
+        st.builds(
+            Forbid, robots=st.sampled_from([("a",), ("b",), None]), tasks=st.sampled_from([(i,) for i in ids])
+        ),
         st.builds(Interrupt, robot=st.sampled_from(["a", "b"])),
         st.builds(Resume, robot=st.sampled_from(["a", "b"])),
         st.builds(Prefer, task_types=st.sampled_from([("x",), ("y",)]), factor=st.sampled_from([0.5, 2.0])),
-        st.builds(Group, tasks=st.sampled_from([tuple(ids[:2]), tuple(ids[-2:])]),
-                  min_tasks=st.sampled_from([None, 1, 2])),
+        st.builds(
+            Group,
+            tasks=st.sampled_from([tuple(ids[:2]), tuple(ids[-2:])]),
+            min_tasks=st.sampled_from([None, 1, 2]),
+        ),
         st.builds(ExcludeSequence, pairs=st.sampled_from([((ids[0], ids[1]),), ((ids[1], ids[0]),)])),
     )
     if conflict_prone:  # hard commands that often cannot all hold together
         cmd = st.one_of(
-            st.builds(Assign, task=st.sampled_from(ids), robot=st.sampled_from(["a", "b"]),
-                      within_first=st.just(1)),
+            st.builds(
+                Assign, task=st.sampled_from(ids), robot=st.sampled_from(["a", "b"]), within_first=st.just(1)
+            ),
             st.builds(Forbid, tasks=st.sampled_from([(i,) for i in ids])),
             st.builds(Group, tasks=st.just(tuple(ids)), min_tasks=st.sampled_from([2, 3])),
         )
@@ -241,17 +270,28 @@ def test_exact_with_hard_commands_equals_brute_force(case):
     planner = Planner(on_infeasible="explain")
     prep = planner.prepare(inst, cmds)
     plan = planner.solve(inst, commands=cmds)
-    best = enumerate_best(prep.instance, inst.horizon, lambda r: not prep.directives.violations(prep.instance, r))
+    best = enumerate_best(
+        prep.instance, inst.horizon, lambda r: not prep.directives.violations(prep.instance, r)
+    )
     if math.isinf(best):
         assert plan.status is Status.INFEASIBLE
         named = [e.removeprefix("conflicting command: ") for e in plan.explanation]
         assert named, "an infeasible result must name the commands"
         # the named commands really conflict: alone they are infeasible too
         alone = [c for c in CommandLog(tuple(cmds)).commands if c.label in named]
-        sub = planner.prepare(inst, [c for c in CommandLog(tuple(cmds)).commands
-                                     if not getattr(c, "hard", False) or c.label in named])
-        assert alone and math.isinf(enumerate_best(
-            sub.instance, inst.horizon, lambda r: not sub.directives.violations(sub.instance, r)))
+        sub = planner.prepare(
+            inst,
+            [
+                c
+                for c in CommandLog(tuple(cmds)).commands
+                if not getattr(c, "hard", False) or c.label in named
+            ],
+        )
+        assert alone and math.isinf(
+            enumerate_best(
+                sub.instance, inst.horizon, lambda r: not sub.directives.violations(sub.instance, r)
+            )
+        )
         return
     assert plan.status is Status.OPTIMAL
     assert plan.objective == pytest.approx(best, abs=1e-5)

@@ -58,19 +58,19 @@ def check_against_brute_force(instance: Instance, formulation: str = "exact") ->
 # ---------------------------------------------------------------- properties
 
 
-@settings(PROPERTY, max_examples=150)
+@settings(PROPERTY, max_examples=300)
 @given(instances())
 def test_exact_equals_brute_force_without_time_windows(instance: Instance) -> None:
     check_against_brute_force(instance)
 
 
-@settings(PROPERTY, max_examples=200)
+@settings(PROPERTY, max_examples=500)
 @given(time_window_instances())
 def test_exact_equals_brute_force_with_time_windows(instance: Instance) -> None:
     check_against_brute_force(instance)
 
 
-@settings(PROPERTY, max_examples=60)
+@settings(PROPERTY, max_examples=120)
 @given(thesis_instances())
 def test_thesis_equals_brute_force_under_its_assumptions(instance: Instance) -> None:
     check_against_brute_force(instance, formulation="thesis")

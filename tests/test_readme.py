@@ -13,6 +13,7 @@ def test_readme_api_example_runs(monkeypatch, capsys):
         exec(compile(code, "README.md", "exec"), {})
     out = capsys.readouterr().out
     assert "Status.OPTIMAL" in out
+    assert "13 () ()" in out
 
 
 def test_readme_names_the_ci_test_command():

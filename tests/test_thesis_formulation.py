@@ -71,9 +71,7 @@ def route_cost(data: ProblemArrays, routes: Routes) -> float:
 def brute_force(data: ProblemArrays) -> tuple[float, Routes]:
     """Best set of disjoint routes of at most p tasks each, by enumeration."""
     n, m, p = data.n, data.m, data.horizon
-    options = [
-        list(seq) for length in range(p + 1) for seq in itertools.permutations(range(m), length)
-    ]
+    options = [list(seq) for length in range(p + 1) for seq in itertools.permutations(range(m), length)]
     best: tuple[float, Routes] = (np.inf, [])
     for combo in itertools.product(options, repeat=n):
         used = [j for route in combo for j in route]
@@ -86,33 +84,13 @@ def brute_force(data: ProblemArrays) -> tuple[float, Routes]:
 
 
 def solve_highs(model: MilpModel) -> tuple[np.ndarray, float]:
-    highspy = pytest.importorskip("highspy")
-    A = model.A.tocsc()
-    lp = highspy.HighsLp()
-    lp.num_col_ = model.num_cols
-    lp.num_row_ = model.num_rows
-    lp.col_cost_ = model.c
-    lp.col_lower_ = model.col_lo
-    lp.col_upper_ = model.col_hi
-    lp.row_lower_ = model.row_lo
-    lp.row_upper_ = model.row_hi
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.start_ = A.indptr
-    lp.a_matrix_.index_ = A.indices
-    lp.a_matrix_.value_ = A.data
-    lp.integrality_ = [
-        highspy.HighsVarType.kInteger if t else highspy.HighsVarType.kContinuous
-        for t in model.integrality
-    ]
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    h.setOptionValue("mip_rel_gap", 0.0)
-    h.setOptionValue("time_limit", 60.0)
-    h.passModel(lp)
-    h.run()
-    assert h.getModelStatus() == highspy.HighsModelStatus.kOptimal
-    x = np.array(h.getSolution().col_value)
-    return x, float(h.getInfo().objective_function_value) + model.offset
+    from tasking.backends import SolveOptions
+    from tasking.backends.highs import HighsBackend
+    from tasking.plan import Status
+
+    res = HighsBackend().solve(model, SolveOptions(mip_rel_gap=0.0, time_limit=60.0, presolve_stats=False))
+    assert res.status is Status.OPTIMAL and res.x is not None
+    return res.x, res.objective
 
 
 @pytest.mark.parametrize("p", range(1, 10))
@@ -126,13 +104,37 @@ def test_sizes_match_table_7_1(p: int) -> None:
 def test_blocks_and_names() -> None:
     model = ThesisFormulation().build(random_arrays(2, 3, 2))
     assert [b.name for b in model.col_blocks] == [
-        "x", "y", "z", "tbar", "p1", "p2", "ttilde", "that", "d",
+        "x",
+        "y",
+        "z",
+        "tbar",
+        "p1",
+        "p2",
+        "ttilde",
+        "that",
+        "d",
     ]
     names = [b.name for b in model.row_blocks]
     assert names == [
-        "(5.1)", "(5.2)", "(5.3)", "(5.4)", "(5.5)", "(5.6)", "(5.7)", "(5.9)", "(5.11)",
-        "(5.12)", "(5.13)", "(5.14)", "(5.15)", "(5.17)", "(5.19)", "(5.21)", "(5.22)",
-        "(5.23)", "(5.24)",
+        "(5.1)",
+        "(5.2)",
+        "(5.3)",
+        "(5.4)",
+        "(5.5)",
+        "(5.6)",
+        "(5.7)",
+        "(5.9)",
+        "(5.11)",
+        "(5.12)",
+        "(5.13)",
+        "(5.14)",
+        "(5.15)",
+        "(5.17)",
+        "(5.19)",
+        "(5.21)",
+        "(5.22)",
+        "(5.23)",
+        "(5.24)",
     ]
     assert all(b.label == b.name for b in model.row_blocks)
     assert model.row_name(model.row_blocks[-1].start) == "(5.24)[j=0]"
