@@ -50,12 +50,13 @@ class Status(enum.Enum):
     INFEASIBLE = "infeasible"
     UNBOUNDED = "unbounded"
     NO_SOLUTION = "no_solution"  # stopped at a limit with no plan
+    STOPPED = "stopped"  # stopped by the user (incumbent callback) with a feasible plan
     ERROR = "error"
 
     @property
     def has_plan(self) -> bool:
         """True when the result carries a feasible plan."""
-        return self in (Status.OPTIMAL, Status.FEASIBLE)
+        return self in (Status.OPTIMAL, Status.FEASIBLE, Status.STOPPED)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ the ``on_infeasible`` policy decides:
 from __future__ import annotations
 
 import time
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -31,16 +31,41 @@ from formulations import get_formulation
 from formulations.model import MilpModel
 from formulations.requirements import Requirement
 from tasking.backends import SolveOptions, get_backend
-from tasking.backends.base import SolverResult
+from tasking.backends.base import Incumbent, SolverResult
 from tasking.command_log import CommandLog, Directives
 from tasking.commands import Command
 from tasking.instance import Instance
 from tasking.plan import ModelStats, Plan, Status, evaluate
 
-__all__ = ["POLICIES", "Planner", "Prepared", "solve"]
+__all__ = ["POLICIES", "PlanCallback", "PlanIncumbent", "Planner", "Prepared", "solve"]
 
 Policy = Literal["reject", "explain", "slack"]
 POLICIES: tuple[Policy, ...] = ("reject", "explain", "slack")
+
+
+@dataclass(frozen=True)
+class PlanIncumbent:
+    """An improving plan found while solving, as the incumbent callback sees it.
+
+    Attributes
+    ----------
+    elapsed : float
+        Seconds since the solve started.
+    objective, bound, gap : float
+        The incumbent's objective, the best bound, the relative gap.
+    routes : dict of str -> tuple of str
+        The incumbent decoded into routes.
+    """
+
+    elapsed: float
+    objective: float
+    bound: float
+    gap: float
+    routes: dict[str, tuple[str, ...]]
+
+
+PlanCallback = Callable[[PlanIncumbent], "bool | None"]
+"""Receives each improving plan; return ``True`` to stop and keep it."""
 
 
 @dataclass(frozen=True)
@@ -132,6 +157,9 @@ class Planner:
         horizon: int | None = None,
         commands: CommandLog | Sequence[Command] | None = None,
         done: Collection[str] = (),
+        *,
+        callback: PlanCallback | None = None,
+        start: Mapping[str, Sequence[str]] | None = None,
     ) -> Plan:
         """Plan ``instance`` over ``horizon`` (default: the instance's).
 
@@ -145,6 +173,14 @@ class Planner:
             Supervisor commands in force.
         done : collection of str
             Tasks already completed (commands about them lapse).
+        callback : callable, optional
+            Receives each improving :class:`PlanIncumbent` (backends with the
+            ``callbacks`` capability); returning ``True`` stops the solve and
+            returns that plan with status ``STOPPED``.  An exception it raises
+            stops the solve and is reported in ``Plan.message``.
+        start : mapping robot id -> task ids, optional
+            A MIP start, e.g. the previous rolling-horizon step or a greedy
+            plan (backends with the ``mip_start`` capability).
 
         Returns
         -------
@@ -154,7 +190,7 @@ class Planner:
             timings, and what the infeasibility policy did.
         """
         prep = self.prepare(instance, commands, done)
-        plan = self._solve_prepared(prep, horizon, prep.requirements)
+        plan = self._solve_prepared(prep, horizon, prep.requirements, callback, start)
         lapsed = prep.directives.lapsed
         if plan.status is not Status.INFEASIBLE or not prep.requirements:
             return replace(plan, lapsed=lapsed)
@@ -212,7 +248,14 @@ class Planner:
     def _model(self, prep: Prepared, horizon: int | None, reqs: Sequence[Requirement]) -> MilpModel:
         return get_formulation(self.formulation).build(prep.instance.arrays(horizon), reqs)
 
-    def _solve_prepared(self, prep: Prepared, horizon: int | None, reqs: Sequence[Requirement]) -> Plan:
+    def _solve_prepared(
+        self,
+        prep: Prepared,
+        horizon: int | None,
+        reqs: Sequence[Requirement],
+        callback: PlanCallback | None = None,
+        start: Mapping[str, Sequence[str]] | None = None,
+    ) -> Plan:
         instance = prep.instance
         form = get_formulation(self.formulation)
         backend = get_backend(self.backend)
@@ -220,7 +263,23 @@ class Planner:
         t0 = time.perf_counter()
         model = form.build(data, reqs)
         build_seconds = time.perf_counter() - t0
-        res = backend.solve(model, self.options)
+
+        def routes_of(x: np.ndarray) -> dict[str, tuple[str, ...]]:
+            idx = form.decode(data, model, x)
+            return {r.id: tuple(instance.tasks[j].id for j in idx[i]) for i, r in enumerate(instance.robots)}
+
+        def on_incumbent(inc: Incumbent) -> bool | None:
+            assert callback is not None
+            return callback(PlanIncumbent(inc.elapsed, inc.objective, inc.bound, inc.gap, routes_of(inc.x)))
+
+        x0 = None
+        if start is not None:
+            idx_start = [
+                [instance.task_index(t) for t in start.get(r.id, ()) if t in instance._index["tasks"]]
+                for r in instance.robots
+            ]
+            x0 = form.encode(data, model, idx_start)
+        res = backend.solve(model, self.options, callback=on_incumbent if callback else None, start=x0)
         return _plan_from(
             instance,
             data.horizon,

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -12,7 +14,16 @@ from numpy.typing import NDArray
 from formulations.model import MilpModel
 from tasking.plan import Status
 
-__all__ = ["Backend", "Capabilities", "SolveOptions", "SolverResult", "relative_gap"]
+__all__ = [
+    "Backend",
+    "CallbackGuard",
+    "Capabilities",
+    "Incumbent",
+    "IncumbentCallback",
+    "SolveOptions",
+    "SolverResult",
+    "relative_gap",
+]
 
 
 @dataclass(frozen=True)
@@ -86,6 +97,10 @@ class SolverResult:
     iis_rows : tuple of int
         Rows of an irreducible infeasible subsystem, when infeasible and the
         backend can compute one.
+    incumbents : int
+        Improving solutions reported to the callback.
+    callback_error : str, optional
+        The exception the incumbent callback raised (the solve was stopped).
     """
 
     status: Status
@@ -98,6 +113,70 @@ class SolverResult:
     presolved: tuple[int, int, int] | None = None
     nodes: int | None = None
     iis_rows: tuple[int, ...] = ()
+    incumbents: int = 0
+    callback_error: str | None = None
+
+
+@dataclass(frozen=True)
+class Incumbent:
+    """An improving solution found during a solve.
+
+    Attributes
+    ----------
+    elapsed : float
+        Seconds since the solve started.
+    objective, bound, gap : float
+        Objective of ``x`` (offset included), best bound, relative gap.
+    x : ndarray
+        The solution vector, in the model's columns.
+    """
+
+    elapsed: float
+    objective: float
+    bound: float
+    gap: float
+    x: NDArray[np.float64]
+
+
+IncumbentCallback = Callable[[Incumbent], "bool | None"]
+"""Called with each new incumbent; return ``True`` to stop the solve."""
+
+
+@dataclass
+class CallbackGuard:
+    """Runs the user's incumbent callback for a backend.
+
+    It records whether the user asked to stop, and catches any exception so
+    that it is reported in the result instead of being lost inside the
+    solver (the solve is then stopped too).
+    """
+
+    callback: IncumbentCallback | None
+    start: float = field(default_factory=time.perf_counter)
+    stop: bool = False
+    count: int = 0
+    error: str | None = None
+    best: float = math.inf
+
+    def offer(self, objective: float, bound: float, x: NDArray[np.float64]) -> bool:
+        """Report a solution; only improving ones reach the callback.  Returns ``stop``."""
+        if self.callback is None or self.stop or not objective < self.best - 1e-9:
+            return self.stop
+        self.best = objective
+        self.count += 1
+        inc = Incumbent(
+            time.perf_counter() - self.start,
+            objective,
+            bound,
+            relative_gap(objective, bound),
+            np.asarray(x, dtype=np.float64).copy(),
+        )
+        try:
+            self.stop = bool(self.callback(inc))
+        except Exception as exc:  # reported in the result, never swallowed by the solver
+            self.error = f"{type(exc).__name__}: {exc}"
+            self.stop = True
+        return self.stop
 
 
 def relative_gap(objective: float, bound: float) -> float:
@@ -121,6 +200,28 @@ class Backend(Protocol):
     name: str
     capabilities: Capabilities
 
-    def solve(self, model: MilpModel, options: SolveOptions) -> SolverResult:
-        """Solve ``model``; never raises for solver-side failures (status ERROR)."""
+    def solve(
+        self,
+        model: MilpModel,
+        options: SolveOptions,
+        *,
+        callback: IncumbentCallback | None = None,
+        start: NDArray[np.float64] | None = None,
+    ) -> SolverResult:
+        """Solve ``model``; never raises for solver-side failures (status ERROR).
+
+        Parameters
+        ----------
+        model : MilpModel
+            The model.
+        options : SolveOptions
+            Limits and settings.
+        callback : callable, optional
+            Receives each improving :class:`Incumbent`; returning ``True``
+            stops the solve with status ``STOPPED``.  Ignored by backends
+            without the ``callbacks`` capability.
+        start : ndarray, optional
+            A MIP start in the model's columns; ``nan`` marks unknown values.
+            Ignored by backends without the ``mip_start`` capability.
+        """
         ...

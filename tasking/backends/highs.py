@@ -10,9 +10,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from formulations.model import MilpModel
-from tasking.backends.base import Capabilities, SolveOptions, SolverResult, relative_gap
+from tasking.backends.base import (
+    CallbackGuard,
+    Capabilities,
+    IncumbentCallback,
+    SolveOptions,
+    SolverResult,
+    relative_gap,
+)
 from tasking.plan import Status
 
 __all__ = ["HighsBackend", "write_model"]
@@ -112,7 +120,7 @@ class HighsBackend:
     """
 
     name = "highs"
-    capabilities = Capabilities(mip=True, callbacks=False, iis=True, mip_start=False, presolve_stats=True)
+    capabilities = Capabilities(mip=True, callbacks=True, iis=True, mip_start=True, presolve_stats=True)
 
     def presolved_size(self, model: MilpModel, options: SolveOptions) -> tuple[int, int, int]:
         """Model size ``(rows, cols, nnz)`` after HiGHS presolve."""
@@ -129,8 +137,15 @@ class HighsBackend:
         plp = h.getPresolvedLp()
         return int(plp.num_row_), int(plp.num_col_), len(plp.a_matrix_.value_)
 
-    def solve(self, model: MilpModel, options: SolveOptions) -> SolverResult:
-        """Solve ``model`` with HiGHS."""
+    def solve(
+        self,
+        model: MilpModel,
+        options: SolveOptions,
+        *,
+        callback: IncumbentCallback | None = None,
+        start: NDArray[np.float64] | None = None,
+    ) -> SolverResult:
+        """Solve ``model`` with HiGHS (see :meth:`Backend.solve`)."""
         import highspy
 
         if model.num_cols == 0:  # HiGHS answers "Empty" without a status; decide it here
@@ -147,13 +162,35 @@ class HighsBackend:
             )
         presolved = self.presolved_size(model, options) if options.presolve_stats else None
         h = _new_highs(options)
-        start = time.perf_counter()
+        guard = CallbackGuard(callback)
+        t0 = time.perf_counter()
         try:
             h.passModel(_lp(model))
+            if start is not None:
+                known = np.flatnonzero(np.isfinite(start))
+                h.setSolution(int(known.size), known.astype(np.int32), start[known].astype(np.float64))
+            if callback is not None:
+
+                def improving(e: Any) -> None:
+                    out = e.data_out
+                    guard.offer(
+                        float(out.objective_function_value),
+                        float(out.mip_dual_bound),
+                        np.asarray(out.mip_solution, dtype=np.float64),
+                    )
+
+                def interrupt(e: Any) -> None:
+                    # an interrupt asked for inside the improving-solution callback is ignored
+                    # by HiGHS (solver notes), so the stop is delivered here
+                    if guard.stop:
+                        e.interrupt()
+
+                h.cbMipImprovingSolution.subscribe(improving)
+                h.cbMipInterrupt.subscribe(interrupt)
             run_status = h.run()
         except Exception as exc:  # solver-side failure, reported not raised
             return SolverResult(Status.ERROR, None, message=f"HiGHS failed: {exc}", presolved=presolved)
-        elapsed = time.perf_counter() - start
+        elapsed = time.perf_counter() - t0
         ms = h.getModelStatus()
         info = h.getInfo()
         has_sol = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
@@ -178,7 +215,11 @@ class HighsBackend:
             status = Status.FEASIBLE if has_sol else Status.NO_SOLUTION
         else:
             status = Status.ERROR
+        if guard.stop and has_sol and status in (Status.FEASIBLE, Status.OPTIMAL, Status.ERROR):
+            status = Status.STOPPED if ms != S.kOptimal else Status.OPTIMAL
         message = h.modelStatusToString(ms)
+        if guard.error:
+            message = f"{message}; incumbent callback raised {guard.error}"
         x = np.asarray(h.getSolution().col_value, dtype=np.float64) if status.has_plan else None
         objective = float(info.objective_function_value) if x is not None else math.nan
         if model.integrality.any():
@@ -203,6 +244,8 @@ class HighsBackend:
             presolved=presolved,
             nodes=nodes,
             iis_rows=iis,
+            incumbents=guard.count,
+            callback_error=guard.error,
         )
 
     @staticmethod
