@@ -13,9 +13,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 from tasking.command_log import CommandLog
 from tasking.commands import Command
+from tasking.heuristics import greedy_plan
 from tasking.instance import Instance
 from tasking.plan import Plan, evaluate
 from tasking.planner import Planner
@@ -135,6 +137,7 @@ def run_mission(
     max_steps: int = 10_000,
     commands: CommandLog | Sequence[Command] | None = None,
     prepare: Callable[[Instance, int], Instance] | None = None,
+    start: Literal["previous", "greedy", "none"] = "previous",
 ) -> MissionResult:
     """Run the rolling horizon until no task remains or none can be assigned.
 
@@ -159,9 +162,14 @@ def run_mission(
     prepare : callable, optional
         ``prepare(instance, step)`` returns the instance to plan at a step
         (a hook for scripted changes between steps).
+    start : {"previous", "greedy", "none"}
+        MIP start of each step: the part of the previous plan that was not
+        executed (with ``commit``), a greedy plan, or none.
     """
     if commit is not None and commit < 1:
         raise ValueError(f"commit must be >= 1, got {commit}")
+    if start not in ("previous", "greedy", "none"):
+        raise ValueError(f"start must be 'previous', 'greedy' or 'none', got {start!r}")
     planner = planner or Planner()
     p = instance.horizon if horizon is None else horizon
     log = commands if isinstance(commands, CommandLog) else CommandLog(tuple(commands or ()))
@@ -175,7 +183,13 @@ def run_mission(
     status = "complete"
     while current.m and len(steps) < max_steps:
         to_plan = prepare(current, len(steps)) if prepare else current
-        plan = planner.solve(to_plan, p, commands=allocation, done=done_all)
+        hint = None
+        if start == "greedy":
+            hint = greedy_plan(to_plan, p)
+        elif start == "previous" and steps and commit:
+            prev = steps[-1]
+            hint = {r: ts[len(prev.executed.get(r, ())) :] for r, ts in prev.plan.routes.items()}
+        plan = planner.solve(to_plan, p, commands=allocation, done=done_all, start=hint)
         calc += plan.build_seconds + plan.solve_seconds
         if not plan.status.has_plan:
             steps.append(MissionStep(len(steps), current.t_now, plan, {}, 0.0, current.t_now))

@@ -82,3 +82,25 @@ def test_two_rooms_short_horizon_shares_the_right_room_and_travels_more():
     assert sorted(len(set(ts) & RIGHT_ROOM) for ts in full.routes.values()) == [0, 9]
     assert short.travel_cost > 1.1 * full.travel_cost
     assert short.mission_time > full.mission_time
+
+
+@pytest.mark.parametrize("start", ["previous", "greedy", "none"])
+def test_mip_starts_do_not_change_the_mission(start):
+    inst = line_instance()
+    base = run_mission(inst, horizon=3, commit=1, start="none")
+    res = run_mission(inst, horizon=3, commit=1, start=start)
+    # a start changes which of several optimal plans is found, never the optimum of a step
+    assert res.steps[0].plan.objective == pytest.approx(base.steps[0].plan.objective)
+    assert all(s.plan.status.value == "optimal" for s in res.steps)
+    check_mission(inst, res)
+
+
+def test_greedy_plan_is_valid_and_no_better_than_the_optimum():
+    from tasking.heuristics import greedy_plan
+
+    inst = load_instance(ROOT / "instances" / "two_rooms.json")
+    for p in (1, 3, 9):
+        routes = greedy_plan(inst, p)
+        ev = evaluate(inst, routes, p)
+        assert ev.violations == ()
+        assert ev.objective >= Planner().solve(inst, p).objective - 1e-6

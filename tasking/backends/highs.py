@@ -173,11 +173,8 @@ class HighsBackend:
 
                 def improving(e: Any) -> None:
                     out = e.data_out
-                    guard.offer(
-                        float(out.objective_function_value),
-                        float(out.mip_dual_bound),
-                        np.asarray(out.mip_solution, dtype=np.float64),
-                    )
+                    sol = np.asarray(out.mip_solution, dtype=np.float64)
+                    guard.offer(float(model.c @ sol) + model.offset, float(out.mip_dual_bound), sol)
 
                 def interrupt(e: Any) -> None:
                     # an interrupt asked for inside the improving-solution callback is ignored
@@ -221,7 +218,9 @@ class HighsBackend:
         if guard.error:
             message = f"{message}; incumbent callback raised {guard.error}"
         x = np.asarray(h.getSolution().col_value, dtype=np.float64) if status.has_plan else None
-        objective = float(info.objective_function_value) if x is not None else math.nan
+        # c @ x, not HiGHS's objective_function_value: after setSolution (a MIP start) HiGHS 1.16
+        # was seen to report an objective 1 below that of the solution it returned
+        objective = float(model.c @ x) + model.offset if x is not None else math.nan
         if model.integrality.any():
             bound = float(info.mip_dual_bound)
             nodes: int | None = int(info.mip_node_count)
