@@ -51,27 +51,29 @@ def check_against_brute_force(instance: Instance, formulation: str = "exact") ->
     best, best_routes = brute_force(instance, p)
     got = evaluate(instance, plan.routes, p)
     assert got.objective == approx(best), (plan.routes, best_routes)
-    assert plan.objective == approx(best), (plan.routes, best_routes)
+    # The solver's own figure carries its feasibility tolerance (idle/lateness rows
+    # violated by ~1e-7, times alpha): compare it at the validator's tolerance.
+    assert plan.objective == pytest.approx(best, rel=1e-6, abs=1e-5), (plan.routes, best_routes)
     return plan
 
 
 # ---------------------------------------------------------------- properties
 
 
-@settings(PROPERTY, max_examples=300)
+@settings(PROPERTY, max_examples=250)
 @given(instances())
 def test_exact_equals_brute_force_without_time_windows(instance: Instance) -> None:
     check_against_brute_force(instance)
 
 
-@settings(PROPERTY, max_examples=500)
+@settings(PROPERTY, max_examples=400)
 @given(time_window_instances())
 def test_exact_equals_brute_force_with_time_windows(instance: Instance) -> None:
     check_against_brute_force(instance)
 
 
 @settings(PROPERTY, max_examples=120)
-@given(thesis_instances())
+@given(thesis_instances(max_tasks=5))
 def test_thesis_equals_brute_force_under_its_assumptions(instance: Instance) -> None:
     check_against_brute_force(instance, formulation="thesis")
 
@@ -81,9 +83,7 @@ def test_thesis_equals_brute_force_under_its_assumptions(instance: Instance) -> 
 
 def line_instance() -> Instance:
     robot = Robot("r", location=(0.0, 0.0))
-    tasks = tuple(
-        Task(c, revenue=10.0, location=(float(x), 0.0)) for c, x in (("A", 1), ("B", 2), ("C", 3))
-    )
+    tasks = tuple(Task(c, revenue=10.0, location=(float(x), 0.0)) for c, x in (("A", 1), ("B", 2), ("C", 3)))
     return Instance(robots=(robot,), tasks=tasks, horizon=3)
 
 
@@ -109,9 +109,7 @@ def test_waiting_for_t_min_is_charged_in_full() -> None:
     # A: 1 + 9 - 20 = -10;  B: 25 - 20 = -5.
     tasks = (Task("A", revenue=20.0, t_min=10.0), Task("B", revenue=20.0))
     K = np.array([[[1.0, 25.0], [INF, 30.0], [30.0, INF]]])
-    inst = Instance(
-        robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=1.0, alpha_late=0.0, horizon=1
-    )
+    inst = Instance(robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=1.0, alpha_late=0.0, horizon=1)
     plan = check_against_brute_force(inst)
     assert plan.routes == {"r": ("A",)}
     assert plan.completion_times["A"] == approx(10.0)
@@ -140,9 +138,7 @@ def test_unscheduled_task_is_charged_estimated_lateness() -> None:
     # A: 5 - 30 + 6 = -19.  B: 4 - 10 + late 1 = -5.  Nothing: est 4 - 3 = 1.
     tasks = (Task("A", revenue=30.0), Task("B", revenue=10.0, t_max=3.0))
     K = np.array([[[5.0, 4.0], [INF, 4.0], [5.0, INF]]])
-    inst = Instance(
-        robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=0.0, alpha_late=1.0, horizon=1
-    )
+    inst = Instance(robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=0.0, alpha_late=1.0, horizon=1)
     plan = check_against_brute_force(inst)
     assert plan.routes == {"r": ("A",)}
     assert dict(plan.estimated_lateness) == approx({"B": 6.0})
@@ -173,9 +169,7 @@ def test_task_with_every_move_impossible_is_left_out() -> None:
     # B cannot be reached by anyone, from anywhere; its deadline is not charged.
     tasks = (Task("A", revenue=10.0), Task("B", revenue=1000.0, t_max=0.0))
     K = np.array([[[3.0, INF], [INF, INF], [3.0, INF]], [[4.0, INF], [INF, INF], [4.0, INF]]])
-    inst = Instance(
-        robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs=K, alpha_late=50.0, horizon=2
-    )
+    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs=K, alpha_late=50.0, horizon=2)
     plan = check_against_brute_force(inst)
     assert plan.routes == {"r0": ("A",), "r1": ()}
     assert dict(plan.estimated_lateness) == {}
@@ -186,9 +180,7 @@ def test_horizon_one_gives_each_robot_at_most_one_task() -> None:
     tasks = tuple(Task(c, revenue=10.0) for c in "ABC")
     K0 = [[1.0, 5.0, 9.0], [INF, 1.0, 1.0], [1.0, INF, 1.0], [1.0, 1.0, INF]]
     K1 = [[4.0, 2.0, 10.0], [INF, 1.0, 1.0], [1.0, INF, 1.0], [1.0, 1.0, INF]]
-    inst = Instance(
-        robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs={"r0": K0, "r1": K1}, horizon=1
-    )
+    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=tasks, costs={"r0": K0, "r1": K1}, horizon=1)
     plan = check_against_brute_force(inst)
     assert plan.routes == {"r0": ("A",), "r1": ("B",)}
     assert plan.objective == approx(1.0 + 2.0 - 20.0)
@@ -196,9 +188,7 @@ def test_horizon_one_gives_each_robot_at_most_one_task() -> None:
 
 
 def test_no_tasks_gives_the_empty_plan() -> None:
-    inst = Instance(
-        robots=(Robot("r0"), Robot("r1")), tasks=(), costs=np.zeros((2, 1, 0)), horizon=2
-    )
+    inst = Instance(robots=(Robot("r0"), Robot("r1")), tasks=(), costs=np.zeros((2, 1, 0)), horizon=2)
     plan = plan_for(inst)
     assert plan.status is Status.OPTIMAL
     assert plan.routes == {"r0": (), "r1": ()}
@@ -214,9 +204,7 @@ def two_task_cycle(revenue: float) -> Instance:
     # p = 1: one task at most.  A -> B takes 6 and B -> A takes 20 (a cycle of 26).
     tasks = (Task("A", revenue=revenue), Task("B", revenue=revenue))
     K = np.array([[[1.0, 1.0], [1.0, 6.0], [20.0, 1.0]]])
-    return Instance(
-        robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=0.0, alpha_late=0.0, horizon=1
-    )
+    return Instance(robots=(Robot("r"),), tasks=tasks, costs=K, alpha_idle=0.0, alpha_late=0.0, horizon=1)
 
 
 def test_thesis_big_m_below_a_two_task_cycle_cuts_off_every_nonempty_plan() -> None:

@@ -35,9 +35,7 @@ def instance() -> Instance:
     )
 
 
-def plan_of(
-    instance: Instance, routes: dict[str, tuple[str, ...]], horizon: int | None = None
-) -> Plan:
+def plan_of(instance: Instance, routes: dict[str, tuple[str, ...]], horizon: int | None = None) -> Plan:
     """A plan whose figures are exactly the recomputed ones for ``routes``."""
     p = instance.horizon if horizon is None else horizon
     ev = evaluate(instance, routes, p)
