@@ -268,9 +268,18 @@ class Planner:
             idx = form.decode(data, model, x)
             return {r.id: tuple(instance.tasks[j].id for j in idx[i]) for i, r in enumerate(instance.robots)}
 
-        def on_incumbent(inc: Incumbent) -> bool | None:
-            assert callback is not None
-            return callback(PlanIncumbent(inc.elapsed, inc.objective, inc.bound, inc.gap, routes_of(inc.x)))
+        class _Relay:
+            """Decode incumbents for the user's callback; forward its ``poll``."""
+
+            def __call__(self, inc: Incumbent) -> bool | None:
+                assert callback is not None
+                return callback(
+                    PlanIncumbent(inc.elapsed, inc.objective, inc.bound, inc.gap, routes_of(inc.x))
+                )
+
+            def poll(self) -> bool:
+                poll = getattr(callback, "poll", None)
+                return bool(poll()) if poll is not None else False
 
         x0 = None
         if start is not None:
@@ -279,7 +288,13 @@ class Planner:
                 for r in instance.robots
             ]
             x0 = form.encode(data, model, idx_start)
-        res = backend.solve(model, self.options, callback=on_incumbent if callback else None, start=x0)
+        res = backend.solve(model, self.options, callback=_Relay() if callback else None, start=x0)
+        chosen = getattr(callback, "chosen", None)
+        if res.status is Status.STOPPED and isinstance(chosen, PlanIncumbent):
+            # the supervisor stopped on an earlier incumbent than the solver's last one
+            idx = [[instance.task_index(t) for t in chosen.routes.get(r.id, ())] for r in instance.robots]
+            plan = _plan_from(instance, data.horizon, form.name, backend.name, model, res, build_seconds, idx)
+            return replace(plan, objective=evaluate(instance, chosen.routes, data.horizon).objective)
         return _plan_from(
             instance,
             data.horizon,

@@ -157,6 +157,25 @@ class CallbackGuard:
     count: int = 0
     error: str | None = None
     best: float = math.inf
+    stop_x: NDArray[np.float64] | None = None  # the incumbent the stop was asked on
+
+    def should_stop(self) -> bool:
+        """Tell a solver's periodic interrupt hook whether to stop now.
+
+        Besides a stop returned by the callback, a callback object may offer
+        ``poll() -> bool`` (e.g. a supervisor who answers a query between two
+        incumbents); an exception there stops the solve and is reported.
+        """
+        if self.stop or self.callback is None:
+            return self.stop
+        poll = getattr(self.callback, "poll", None)
+        if poll is not None:
+            try:
+                self.stop = bool(poll())
+            except Exception as exc:
+                self.error = f"{type(exc).__name__}: {exc}"
+                self.stop = True
+        return self.stop
 
     def offer(self, objective: float, bound: float, x: NDArray[np.float64]) -> bool:
         """Report a solution; only improving ones reach the callback.  Returns ``stop``."""
@@ -176,6 +195,8 @@ class CallbackGuard:
         except Exception as exc:  # reported in the result, never swallowed by the solver
             self.error = f"{type(exc).__name__}: {exc}"
             self.stop = True
+        if self.stop:
+            self.stop_x = inc.x  # the solver may find more before it stops: return what was shown
         return self.stop
 
 

@@ -179,7 +179,7 @@ class HighsBackend:
                 def interrupt(e: Any) -> None:
                     # an interrupt asked for inside the improving-solution callback is ignored
                     # by HiGHS (solver notes), so the stop is delivered here
-                    if guard.stop:
+                    if guard.should_stop():
                         e.interrupt()
 
                 h.cbMipImprovingSolution.subscribe(improving)
@@ -218,6 +218,8 @@ class HighsBackend:
         if guard.error:
             message = f"{message}; incumbent callback raised {guard.error}"
         x = np.asarray(h.getSolution().col_value, dtype=np.float64) if status.has_plan else None
+        if status is Status.STOPPED and guard.stop_x is not None:
+            x = guard.stop_x
         # c @ x, not HiGHS's objective_function_value: after setSolution (a MIP start) HiGHS 1.16
         # was seen to report an objective 1 below that of the solution it returned
         objective = float(model.c @ x) + model.offset if x is not None else math.nan
