@@ -33,8 +33,13 @@ def random_instance(n: int, m: int, p: int, seed: int = 0) -> Instance:
     rng = np.random.default_rng(seed)
     robots = tuple(Robot(f"r{i}", location=tuple(rng.uniform(0, 50, 2))) for i in range(n))
     tasks = tuple(
-        Task(f"t{j}", "victim" if j % 3 == 0 else "explore", revenue=100.0, location=tuple(rng.uniform(0, 50, 2)),
-             service_time=1.0)
+        Task(
+            f"t{j}",
+            "victim" if j % 3 == 0 else "explore",
+            revenue=100.0,
+            location=tuple(rng.uniform(0, 50, 2)),
+            service_time=1.0,
+        )
         for j in range(m)
     )
     return Instance(robots=robots, tasks=tasks, horizon=p, name=f"random-{n}x{m}")
@@ -74,18 +79,30 @@ def extend_rows(quick: bool) -> tuple[list[dict], list[str]]:
         for fname in ("exact", "thesis"):
             form = get_formulation(fname)
             base = form.build(data)
-            med, runs, model = median_time(lambda: form.extend(data, base, prep.requirements), 5)
-            t_prep, _, _ = median_time(lambda: Planner().prepare(inst, cmds), 5)
-            rows.append({
-                "case": name, "formulation": fname, "base_rows": base.num_rows, "base_nnz": base.nnz,
-                "added_rows": model.num_rows - base.num_rows, "added_cols": model.num_cols - base.num_cols,
-                "extend_ms": med * 1e3, "prepare_ms": t_prep * 1e3, "total_ms": (med + t_prep) * 1e3,
-            })
+            med, runs, model = median_time(
+                lambda f=form, b=base, d=data, r=prep.requirements: f.extend(d, b, r), 5
+            )
+            t_prep, _, _ = median_time(lambda i=inst, c=cmds: Planner().prepare(i, c), 5)
+            rows.append(
+                {
+                    "case": name,
+                    "formulation": fname,
+                    "base_rows": base.num_rows,
+                    "base_nnz": base.nnz,
+                    "added_rows": model.num_rows - base.num_rows,
+                    "added_cols": model.num_cols - base.num_cols,
+                    "extend_ms": med * 1e3,
+                    "prepare_ms": t_prep * 1e3,
+                    "total_ms": (med + t_prep) * 1e3,
+                }
+            )
     for r in rows:
         verdict = "PASS" if r["total_ms"] < 50 else "FAIL"
-        lines.append(f"**{verdict}: 50 commands added to the built {r['formulation']} model of {r['case']} "
-                     f"in {r['total_ms']:.1f} ms (resolve + translate {r['prepare_ms']:.1f} ms, "
-                     f"extend {r['extend_ms']:.1f} ms; target < 50 ms)**")
+        lines.append(
+            f"**{verdict}: 50 commands added to the built {r['formulation']} model of {r['case']} "
+            f"in {r['total_ms']:.1f} ms (resolve + translate {r['prepare_ms']:.1f} ms, "
+            f"extend {r['extend_ms']:.1f} ms; target < 50 ms)**"
+        )
     return rows, lines
 
 
@@ -102,14 +119,23 @@ def supervised_missions(quick: bool) -> list[dict]:
         sup = run_mission(inst, planner, horizon=p, commands=supervisor)
         t2 = time.perf_counter()
         first_rows = (sup.steps[0].plan.model.rows - auto.steps[0].plan.model.rows) if sup.steps else 0
-        out.append({
-            "p": p, "rows_added_step1": first_rows,
-            "auto_travel": auto.travel_cost, "sup_travel": sup.travel_cost,
-            "auto_mission_time": auto.mission_time, "sup_mission_time": sup.mission_time,
-            "auto_calc_s": auto.calc_seconds, "sup_calc_s": sup.calc_seconds,
-            "calc_ratio_sup_over_auto": sup.calc_seconds / auto.calc_seconds if auto.calc_seconds else float("nan"),
-            "wall_s": t2 - t0, "auto_wall_s": t1 - t0,
-        })
+        out.append(
+            {
+                "p": p,
+                "rows_added_step1": first_rows,
+                "auto_travel": auto.travel_cost,
+                "sup_travel": sup.travel_cost,
+                "auto_mission_time": auto.mission_time,
+                "sup_mission_time": sup.mission_time,
+                "auto_calc_s": auto.calc_seconds,
+                "sup_calc_s": sup.calc_seconds,
+                "calc_ratio_sup_over_auto": sup.calc_seconds / auto.calc_seconds
+                if auto.calc_seconds
+                else float("nan"),
+                "wall_s": t2 - t0,
+                "auto_wall_s": t1 - t0,
+            }
+        )
     return out
 
 
@@ -125,20 +151,66 @@ def main() -> None:
     lines = header("Supervisor commands in the MILP", "bench.commands_milp")
     lines += ["", "## Targets", "", *verdicts, "", "## Adding 50 commands to a built model", ""]
     lines += md_table(
-        ["case", "formulation", "base rows", "base nnz", "added rows", "added cols", "prepare ms", "extend ms",
-         "total ms"],
-        [[r["case"], r["formulation"], r["base_rows"], r["base_nnz"], r["added_rows"], r["added_cols"],
-          fmt(r["prepare_ms"]), fmt(r["extend_ms"]), fmt(r["total_ms"])] for r in ext_rows],
+        [
+            "case",
+            "formulation",
+            "base rows",
+            "base nnz",
+            "added rows",
+            "added cols",
+            "prepare ms",
+            "extend ms",
+            "total ms",
+        ],
+        [
+            [
+                r["case"],
+                r["formulation"],
+                r["base_rows"],
+                r["base_nnz"],
+                r["added_rows"],
+                r["added_cols"],
+                fmt(r["prepare_ms"]),
+                fmt(r["extend_ms"]),
+                fmt(r["total_ms"]),
+            ]
+            for r in ext_rows
+        ],
     )
-    lines += ["", "## Two rooms, autonomous vs supervised (task 13 assigned for the first step), exact on HiGHS",
-              "", "Calculation time is the sum of build and solve over the mission's steps; the ratio is "
-              "measured in the same run.", ""]
+    lines += [
+        "",
+        "## Two rooms, autonomous vs supervised (task 13 assigned for the first step), exact on HiGHS",
+        "",
+        "Calculation time is the sum of build and solve over the mission's steps; the ratio is "
+        "measured in the same run.",
+        "",
+    ]
     lines += md_table(
-        ["p", "rows added (step 1)", "travel auto", "travel superv.", "mission time auto", "mission time superv.",
-         "calc s auto", "calc s superv.", "calc ratio superv./auto"],
-        [[r["p"], r["rows_added_step1"], fmt(r["auto_travel"]), fmt(r["sup_travel"]), fmt(r["auto_mission_time"]),
-          fmt(r["sup_mission_time"]), fmt(r["auto_calc_s"]), fmt(r["sup_calc_s"]),
-          fmt(r["calc_ratio_sup_over_auto"])] for r in missions],
+        [
+            "p",
+            "rows added (step 1)",
+            "travel auto",
+            "travel superv.",
+            "mission time auto",
+            "mission time superv.",
+            "calc s auto",
+            "calc s superv.",
+            "calc ratio superv./auto",
+        ],
+        [
+            [
+                r["p"],
+                r["rows_added_step1"],
+                fmt(r["auto_travel"]),
+                fmt(r["sup_travel"]),
+                fmt(r["auto_mission_time"]),
+                fmt(r["sup_mission_time"]),
+                fmt(r["auto_calc_s"]),
+                fmt(r["sup_calc_s"]),
+                fmt(r["calc_ratio_sup_over_auto"]),
+            ]
+            for r in missions
+        ],
     )
     (args.out_dir / f"{stem}.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     write_csv(args.out_dir / f"{stem}_extend.csv", ext_rows)

@@ -149,6 +149,9 @@ def _parser() -> _Parser:
     )
     mi.add_argument("--commands", type=Path, default=None, metavar="FILE")
     _add_solver_args(mi)
+    from tasking.events import cli as events_cli
+
+    events_cli.add_parser(sub)
     return parser
 
 
@@ -336,6 +339,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     try:
         args = _parser().parse_args(argv)
+        if args.command == "events":
+            from tasking.events import cli as events_cli
+
+            return events_cli.run(args)
         handler = {"solve": _cmd_solve, "stats": _cmd_stats, "mission": _cmd_mission}[args.command]
         return handler(args)
     except _InputError as exc:

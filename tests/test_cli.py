@@ -236,3 +236,22 @@ def test_thesis_big_m_makes_zero_revenue_infeasible_and_explains_it(capsys, tmp_
     assert any(line.startswith("(5.17)[") for line in data["explanation"])
     code, out, _ = run(capsys, "solve", str(path), "--json")
     assert code == 0 and json.loads(out)["objective"] == 0.0
+
+
+def test_events_replay_is_wired_into_the_main_cli(capsys):
+    ev = ROOT / "instances" / "events"
+    code, out, _ = run(
+        capsys,
+        "events",
+        "replay",
+        str(ev / "soccer_referee.jsonl"),
+        "--rules",
+        str(ev / "soccer_rules.json"),
+        "--policies",
+        str(ev / "soccer_policies.json"),
+        "--json",
+    )
+    assert code == 0
+    assert json.loads(out.strip().splitlines()[-1])["summary"]["events"] == 160
+    code, out, err = run(capsys, "events", "replay", "missing.jsonl")
+    assert code == 1 and "missing.jsonl" in err and len(err.strip().splitlines()) == 1

@@ -20,9 +20,8 @@ split into :meth:`Engine.push` and :meth:`Engine.advance` calls.
 from __future__ import annotations
 
 import heapq
-import math
 from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from tasking.events.errors import EventError, check_number
 from tasking.events.event import Event
@@ -30,10 +29,92 @@ from tasking.events.event import Event
 if TYPE_CHECKING:
     from tasking.events.operators import OperatorSpec
 
-__all__ = ["Engine"]
+__all__ = ["Engine", "Host"]
 
 Handler = Callable[[Event], None]
 TimerCallback = Callable[[float], None]
+
+
+class Host(Protocol):
+    """What a running operator uses of its engine."""
+
+    @property
+    def start(self) -> float:
+        """Time from which the operator's timeouts are armed."""
+        ...
+
+    @property
+    def clock(self) -> float:
+        """Current event time."""
+        ...
+
+    def subscribe(self, event_type: str, handler: Handler) -> None:
+        """Call ``handler`` with every event of ``event_type``."""
+        ...
+
+    def emit(self, event: Event) -> None:
+        """Queue a raised event."""
+        ...
+
+    def schedule(self, deadline: float, callback: TimerCallback) -> None:
+        """Call ``callback(deadline)`` once the clock passes ``deadline``."""
+        ...
+
+
+class _RobotHost:
+    """The host of one robot's copy of a ``per_robot`` operator."""
+
+    __slots__ = ("_engine", "_start", "subs")
+
+    def __init__(self, engine: Engine) -> None:
+        self._engine = engine
+        self._start = engine.clock
+        self.subs: dict[str, list[Handler]] = {}
+
+    @property
+    def start(self) -> float:
+        return self._start
+
+    @property
+    def clock(self) -> float:
+        return self._engine.clock
+
+    def subscribe(self, event_type: str, handler: Handler) -> None:
+        self.subs.setdefault(event_type, []).append(handler)
+
+    def emit(self, event: Event) -> None:
+        self._engine.emit(event)
+
+    def schedule(self, deadline: float, callback: TimerCallback) -> None:
+        self._engine.schedule(deadline, callback)
+
+
+class _PerRobot:
+    """Dispatches a ``per_robot`` operator's inputs to one copy of its state per robot.
+
+    A robot's copy is created at its first event, with that time as its start.
+    """
+
+    __slots__ = ("_copies", "_engine", "_spec")
+
+    def __init__(self, spec: OperatorSpec, engine: Engine) -> None:
+        self._spec = spec
+        self._engine = engine
+        self._copies: dict[str, dict[str, list[Handler]]] = {}
+        for t in spec.inputs():
+            engine.subscribe(t, self._handler(t))
+
+    def _handler(self, event_type: str) -> Handler:
+        def dispatch(ev: Event) -> None:
+            subs = self._copies.get(ev.robot)
+            if subs is None:
+                host = _RobotHost(self._engine)
+                self._spec.build(host)
+                subs = self._copies[ev.robot] = host.subs
+            for h in subs.get(event_type, ()):
+                h(ev)
+
+        return dispatch
 
 
 class Engine:
@@ -74,7 +155,10 @@ class Engine:
         self._sink: Handler = self.events.append if sink is None else sink
         self.operators: tuple[OperatorSpec, ...] = tuple(operators)
         for spec in self.operators:
-            spec.build(self)
+            if spec.per_robot:
+                _PerRobot(spec, self)
+            else:
+                spec.build(self)
 
     @property
     def clock(self) -> float:
@@ -116,9 +200,17 @@ class Engine:
         if timers and timers[0][0] < t:
             self._fire(t, inclusive=False)
         self._clock = t
-        queue = self._queue
-        queue.append(event)
-        self._drain()
+        self._sink(event)
+        handlers = self._subs.get(event.type)
+        if handlers is not None:
+            try:
+                for h in handlers:
+                    h(event)
+            except BaseException:
+                self._queue.clear()
+                raise
+            if self._queue:
+                self._drain()
 
     def run(self, events: Iterable[Event]) -> None:
         """Push every event of ``events`` in order."""
@@ -128,7 +220,7 @@ class Engine:
 
     def advance(self, until: float) -> None:
         """Move the clock to ``until``, firing the timers with a deadline before it."""
-        until = check_number(until, "until", allow_inf=True)
+        until = check_number(until, "until")
         if until < self._clock or self._closed:
             raise EventError(
                 "until",
@@ -146,12 +238,11 @@ class Engine:
         Timers with a deadline equal to the end time fire too, as no further
         event can arrive. Afterwards the engine accepts no more events.
         """
-        end = self._clock if until is None else check_number(until, "until", allow_inf=True)
+        end = self._clock if until is None else check_number(until, "until")
         if end < self._clock:
             raise EventError("until", f"{end:g} is before the clock {self._clock:g}")
         self._fire(end, inclusive=True)
-        if not math.isinf(end):
-            self._clock = end
+        self._clock = end
         self._closed = True
 
     @property
@@ -175,7 +266,11 @@ class Engine:
         while timers and (timers[0][0] < t or (inclusive and timers[0][0] <= t)):
             deadline, _, callback = pop(timers)
             self._clock = deadline
-            callback(deadline)
+            try:
+                callback(deadline)
+            except BaseException:
+                self._queue.clear()
+                raise
             if self._queue:
                 self._drain()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
@@ -88,3 +89,23 @@ def check_bool(value: Any, name: str, *, leaf: str | None = None) -> bool:
     if not isinstance(value, bool):
         raise EventError(name, f"must be true or false, got {value!r}", leaf=leaf)
     return value
+
+
+def dumps(obj: Any, *, width: int = 100, indent: int = 2) -> str:
+    """JSON for files people read: objects and lists that fit in ``width`` stay on one line."""
+
+    def render(o: Any, level: int) -> str:
+        flat = json.dumps(o, ensure_ascii=False)
+        pad = " " * (indent * level)
+        if len(flat) + len(pad) <= width or not isinstance(o, dict | list) or not o:
+            return flat
+        inner = " " * (indent * (level + 1))
+        if isinstance(o, dict):
+            items = [
+                f"{inner}{json.dumps(k, ensure_ascii=False)}: {render(v, level + 1)}" for k, v in o.items()
+            ]
+            return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+        items = [f"{inner}{render(v, level + 1)}" for v in o]
+        return "[\n" + ",\n".join(items) + "\n" + pad + "]"
+
+    return render(obj, 0)

@@ -357,8 +357,9 @@ class Event:
     text : str, optional
         Parameterised text; ``{name}`` placeholders name entries of ``params``
         (see :meth:`message`).
-    params : Params
-        JSON values describing the event (``velocity``, ``count``, ...).
+    params : Mapping
+        JSON values describing the event (``velocity``, ``count``, ...); stored
+        as an immutable :class:`Params`.
     """
 
     type: str
@@ -371,7 +372,7 @@ class Event:
     map: MapExcerpt | None = None
     sub_events: tuple[Event, ...] = ()
     text: str | None = None
-    params: Params = field(default=EMPTY_PARAMS)
+    params: Mapping[str, ParamValue] = field(default=EMPTY_PARAMS)
 
     def __post_init__(self) -> None:
         check_event_type(self.type, "type")
@@ -533,14 +534,19 @@ def event_to_dict(ev: Event) -> dict[str, Any]:
     if ev.text is not None:
         d["text"] = ev.text
     if ev.params:
-        d["params"] = ev.params.to_json()
+        d["params"] = {k: thaw_value(v) for k, v in ev.params.items()}
     return d
 
 
 def event_from_dict(obj: Any, where: str = "") -> Event:
     """Build an event from its JSON object; errors name the field (``where.time``)."""
     pre = f"{where}." if where else ""
-    o = _object(obj, where or "event", _EVENT_FIELDS)
+    if not isinstance(obj, Mapping):
+        raise EventError(where or "event", f"must be a JSON object, got {type(obj).__name__}")
+    extra = sorted(k for k in obj if k not in _EVENT_FIELDS)
+    if extra:
+        raise EventError(f"{pre}{extra[0]}", "unknown field")
+    o = dict(obj)
     for req in ("type", "time", "robot"):
         if req not in o:
             raise EventError(f"{pre}{req}", "is required")

@@ -56,7 +56,7 @@ _FUNCS: dict[str, Callable[..., Any]] = {
 }
 
 
-class _Unknown(Exception):
+class _UnknownNameError(Exception):
     def __init__(self, name: str) -> None:
         self.name = name
 
@@ -77,15 +77,16 @@ def _compile(node: ast.AST, names: set[str]) -> _Fn:
             try:
                 return env[key]
             except KeyError:
-                raise _Unknown(key) from None
+                raise _UnknownNameError(key) from None
 
         return name
     if isinstance(node, ast.BinOp):
-        fn = _BIN.get(type(node.op))
-        if fn is None:
+        bin_fn = _BIN.get(type(node.op))
+        if bin_fn is None:
             raise ValueError(f"operator {type(node.op).__name__} is not allowed")
+        op_fn: Callable[[Any, Any], Any] = bin_fn
         a, b = _compile(node.left, names), _compile(node.right, names)
-        return lambda env: fn(a(env), b(env))
+        return lambda env: op_fn(a(env), b(env))
     if isinstance(node, ast.UnaryOp):
         x = _compile(node.operand, names)
         if isinstance(node.op, ast.USub):
@@ -194,7 +195,7 @@ class Expression:
         """
         try:
             return self._fn(env)
-        except _Unknown as exc:
+        except _UnknownNameError as exc:
             raise EventError(where, f"{self.source!r}: the event has no parameter {exc.name!r}") from None
         except (ArithmeticError, TypeError, ValueError) as exc:
             raise EventError(where, f"{self.source!r} failed: {exc}") from None

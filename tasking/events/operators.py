@@ -33,12 +33,11 @@ from tasking.events.event import (
     check_event_type,
     check_tag,
     freeze_value,
-    make_event,
 )
 from tasking.events.expr import Expression
 
 if TYPE_CHECKING:
-    from tasking.events.engine import Engine
+    from tasking.events.engine import Host
 
 __all__ = ["Change", "Filter", "OperatorSpec", "Or"]
 
@@ -90,6 +89,10 @@ class OperatorSpec:
     text : str, optional
         Parameterised text of the raised events; ``{name}`` placeholders refer
         to the parameters the operator sets.
+    per_robot : bool
+        Keep separate state for each robot: only events of the same robot
+        are combined (the stuck detection of one robot must not be
+        cancelled by another robot moving).
     """
 
     kind: ClassVar[str] = ""
@@ -98,6 +101,7 @@ class OperatorSpec:
     criticality: Criticality = Criticality.INFORMATION
     tags: tuple[str, ...] = ()
     text: str | None = None
+    per_robot: bool = False
 
     def __post_init__(self) -> None:
         owner = f"{self.kind} {self.output!r}"
@@ -112,6 +116,7 @@ class OperatorSpec:
                 raise EventError("tags", "lists a tag twice")
             if self.text is not None and not isinstance(self.text, str):
                 raise EventError("text", f"must be a string, got {self.text!r}")
+            check_bool(self.per_robot, "per_robot")
             self._check()
             if self.output in self.inputs():
                 raise EventError("output", f"{self.output!r} is also an input of this operator")
@@ -132,15 +137,18 @@ class OperatorSpec:
         """The event types this operator raises."""
         return (self.output,)
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Create the operator's state in ``engine`` and subscribe it to its inputs."""
         raise NotImplementedError
 
     # -- JSON ------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """The definition as a rules-file object (``op`` first, defaults left out)."""
-        d: dict[str, Any] = {"op": self.kind}
-        for f in fields(self):
+        d: dict[str, Any] = {"op": self.kind, "output": self.output}
+        common = {f.name for f in fields(OperatorSpec)}
+        own = [f for f in fields(self) if f.name not in common]
+        rest = [f for f in fields(self) if f.name in common and f.name != "output"]
+        for f in own + rest:
             v = getattr(self, f.name)
             if f.default is not MISSING and v == f.default:
                 continue
@@ -167,12 +175,16 @@ class OperatorSpec:
             raise exc.reprefixed(where) from None
 
 
+_new = object.__new__
+_set = object.__setattr__
+
+
 class Runtime:
     """Common state of a running operator: how to raise its output events."""
 
     __slots__ = ("_crit", "_emit", "_engine", "_out", "_tags", "_text", "where")
 
-    def __init__(self, spec: OperatorSpec, engine: Engine) -> None:
+    def __init__(self, spec: OperatorSpec, engine: Host) -> None:
         self._engine = engine
         self._emit = engine.emit
         self._out = spec.output
@@ -187,13 +199,28 @@ class Runtime:
         robot: str,
         location: tuple[float, ...] | None,
         sub_events: tuple[Event, ...],
-        params: dict[str, ParamValue] | Params,
+        params: Mapping[str, ParamValue],
     ) -> None:
         """Emit an output event (``params`` must hold frozen JSON values)."""
-        p = params if isinstance(params, Params) else Params._trusted(params)
-        self._emit(
-            make_event(self._out, time, robot, self._crit, self._tags, location, sub_events, self._text, p)
-        )
+        if type(params) is dict:
+            p: Params = Params._trusted(params)
+        elif isinstance(params, Params):
+            p = params
+        else:
+            p = Params(params)
+        e = _new(Event)
+        _set(e, "type", self._out)
+        _set(e, "time", time)
+        _set(e, "robot", robot)
+        _set(e, "criticality", self._crit)
+        _set(e, "tags", self._tags)
+        _set(e, "location", location)
+        _set(e, "image", None)
+        _set(e, "map", None)
+        _set(e, "sub_events", sub_events)
+        _set(e, "text", self._text)
+        _set(e, "params", p)
+        self._emit(e)
 
 
 # --------------------------------------------------------------------------- change
@@ -227,8 +254,11 @@ class Change(OperatorSpec):
       back ("decreased"); the side starts from ``reference`` if given, else
       from the first value.
 
-    ``direction`` restricts scalar changes to ``increase`` or ``decrease``
-    (vectors in delta mode are not ordered and only allow ``any``).
+    ``direction`` restricts scalar changes to ``increase`` or ``decrease``;
+    a move the other way then just moves the reference, so an increase is
+    measured from the lowest value since the last event (and a decrease
+    from the highest). Vectors in delta mode are not ordered and only allow
+    ``any``.
     Parameters of the output: ``value``, ``reference`` (the compared value)
     or ``threshold``, ``change`` (difference, or norm of the difference) and,
     for ordered values, ``direction`` (``increased``/``decreased``).
@@ -269,7 +299,7 @@ class Change(OperatorSpec):
         """The input type."""
         return (self.input,)
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Subscribe a fresh state to the input type."""
         engine.subscribe(self.input, _ChangeRuntime(self, engine).on_event)
 
@@ -288,7 +318,7 @@ def _as_value(v: Any) -> float | tuple[float, ...] | None:
 class _ChangeRuntime(Runtime):
     __slots__ = ("_above", "_dir", "_norm", "_ref", "_spec")
 
-    def __init__(self, spec: Change, engine: Engine) -> None:
+    def __init__(self, spec: Change, engine: Host) -> None:
         super().__init__(spec, engine)
         self._spec = spec
         self._dir = spec.direction
@@ -345,8 +375,12 @@ class _ChangeRuntime(Runtime):
                 fire = abs(diff) > delta
             elif self._dir == "increase":
                 fire = diff > delta
+                if diff < 0:  # measure the next increase from the lowest value
+                    self._ref = v
             else:
                 fire = -diff > delta
+                if diff > 0:  # measure the next decrease from the highest value
+                    self._ref = v
             if not fire:
                 return
             params = {
@@ -398,7 +432,7 @@ class Or(OperatorSpec):
         """The alternatives."""
         return self.events
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Subscribe a fresh state to every alternative."""
         rt = _OrRuntime(self, engine)
         for t in self.events:
@@ -408,7 +442,7 @@ class Or(OperatorSpec):
 class _OrRuntime(Runtime):
     __slots__ = ("_last", "_once")
 
-    def __init__(self, spec: Or, engine: Engine) -> None:
+    def __init__(self, spec: Or, engine: Host) -> None:
         super().__init__(spec, engine)
         self._once = spec.once_per_instant
         self._last = -math.inf
@@ -469,7 +503,7 @@ class Filter(OperatorSpec):
         """The filtered types."""
         return self.events
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Subscribe a fresh state to the input types."""
         rt = _FilterRuntime(self, engine)
         for t in self.events:
@@ -479,7 +513,7 @@ class Filter(OperatorSpec):
 class _FilterRuntime(Runtime):
     __slots__ = ("_compute", "_cond", "_keep")
 
-    def __init__(self, spec: Filter, engine: Engine) -> None:
+    def __init__(self, spec: Filter, engine: Host) -> None:
         super().__init__(spec, engine)
         self._cond = spec.condition
         self._compute = spec.compute

@@ -35,9 +35,11 @@ from tasking.events.expr import Expression
 from tasking.events.operators import OperatorSpec, Runtime, event_types, expression
 
 if TYPE_CHECKING:
-    from tasking.events.engine import Engine
+    from tasking.events.engine import Host
 
 __all__ = ["Negation", "Sequence"]
+
+_PRUNE_AT = 32  # open matches beyond which expired ones are dropped when a new one opens
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -107,7 +109,7 @@ class Sequence(OperatorSpec):
         """First, second and interrupting types."""
         return tuple(dict.fromkeys((self.first, self.second_type, *self.interrupt)))
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Subscribe a fresh state: closing handlers before opening ones."""
         rt: _SequenceRuntime = (
             _AbsenceRuntime(self, engine) if self.negated else _SequenceRuntime(self, engine)
@@ -121,7 +123,7 @@ class Sequence(OperatorSpec):
 class _SequenceRuntime(Runtime):
     __slots__ = ("_const", "_expr", "_max", "_pending")
 
-    def __init__(self, spec: Sequence, engine: Engine) -> None:
+    def __init__(self, spec: Sequence, engine: Host) -> None:
         super().__init__(spec, engine)
         w = spec.within
         self._expr = w if isinstance(w, Expression) else None
@@ -139,10 +141,13 @@ class _SequenceRuntime(Runtime):
         return w
 
     def on_first(self, ev: Event) -> None:
-        if self._max is not None and len(self._pending) >= self._max:
+        pending = self._pending
+        if len(pending) >= _PRUNE_AT and pending[0][0] < ev.time:
+            pending[:] = [p for p in pending if p[0] >= ev.time]  # drop expired matches
+        if self._max is not None and len(pending) >= self._max:
             return
         w = self._timespan(ev)
-        self._pending.append((math.inf if w is None else ev.time + w, ev, w))
+        pending.append((math.inf if w is None else ev.time + w, ev, w))
 
     def on_interrupt(self, ev: Event) -> None:
         self._pending.clear()
@@ -176,7 +181,7 @@ class _Window:
 class _AbsenceRuntime(_SequenceRuntime):
     __slots__ = ("_open",)
 
-    def __init__(self, spec: Sequence, engine: Engine) -> None:
+    def __init__(self, spec: Sequence, engine: Host) -> None:
         super().__init__(spec, engine)
         self._open: list[_Window] = []
 
@@ -235,7 +240,7 @@ class Negation(OperatorSpec):
         """The watched type."""
         return (self.event,)
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Arm the first window at the engine's start and subscribe."""
         rt = _NegationRuntime(self, engine)
         engine.subscribe(self.event, rt.on_event)
@@ -244,7 +249,7 @@ class Negation(OperatorSpec):
 class _NegationRuntime(Runtime):
     __slots__ = ("_gen", "_last", "_repeat", "_robot", "_within")
 
-    def __init__(self, spec: Negation, engine: Engine) -> None:
+    def __init__(self, spec: Negation, engine: Host) -> None:
         super().__init__(spec, engine)
         self._within = spec.within
         self._repeat = spec.repeat

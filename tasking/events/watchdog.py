@@ -20,7 +20,7 @@ from tasking.events.event import Criticality, Event, Params, check_event_type, m
 from tasking.events.operators import OperatorSpec, Runtime, _jsonable
 
 if TYPE_CHECKING:
-    from tasking.events.engine import Engine
+    from tasking.events.engine import Host
 
 __all__ = ["SignOfLife"]
 
@@ -101,7 +101,7 @@ class SignOfLife(OperatorSpec):
         """The warning type and the restored type, if any."""
         return (self.output,) if self.restored is None else (self.output, self.restored)
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Arm the expected robots at the engine's start and subscribe."""
         rt = _WatchdogRuntime(self, engine)
         engine.subscribe(self.event, rt.on_event)
@@ -110,7 +110,7 @@ class SignOfLife(OperatorSpec):
 class _WatchdogRuntime(Runtime):
     __slots__ = ("_default", "_factor", "_gen", "_last", "_missing", "_periods", "_restored")
 
-    def __init__(self, spec: SignOfLife, engine: Engine) -> None:
+    def __init__(self, spec: SignOfLife, engine: Host) -> None:
         super().__init__(spec, engine)
         self._default = spec.period
         self._factor = spec.factor

@@ -16,7 +16,7 @@ from tasking.events.event import Event, ParamValue, check_event_type
 from tasking.events.operators import OperatorSpec, Runtime, _jsonable, event_types
 
 if TYPE_CHECKING:
-    from tasking.events.engine import Engine
+    from tasking.events.engine import Host
 
 __all__ = ["And", "Collection", "Count"]
 
@@ -53,15 +53,13 @@ class And(OperatorSpec):
         if self.min_count is not None:
             check_int(self.min_count, "min_count", minimum=1)
             if self.min_count > len(self.events):
-                raise EventError(
-                    "min_count", f"{self.min_count} exceeds the {len(self.events)} event types"
-                )
+                raise EventError("min_count", f"{self.min_count} exceeds the {len(self.events)} event types")
 
     def inputs(self) -> tuple[str, ...]:
         """The conjuncts."""
         return self.events
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Subscribe a fresh state to every conjunct."""
         rt = _AndRuntime(self, engine)
         for t in self.events:
@@ -71,7 +69,7 @@ class And(OperatorSpec):
 class _AndRuntime(Runtime):
     __slots__ = ("_latest", "_need", "_types", "_within")
 
-    def __init__(self, spec: And, engine: Engine) -> None:
+    def __init__(self, spec: And, engine: Host) -> None:
         super().__init__(spec, engine)
         self._types = spec.events
         self._within = spec.within
@@ -133,9 +131,7 @@ class Count(OperatorSpec):
             raise EventError("labels", f"needs {len(self.events)} labels, got {len(labels)}")
         for i, lab in enumerate(labels):
             if not isinstance(lab, str) or not lab.isidentifier() or lab == "count":
-                raise EventError(
-                    f"labels[{i}]", f"must be an identifier other than 'count', got {lab!r}"
-                )
+                raise EventError(f"labels[{i}]", f"must be an identifier other than 'count', got {lab!r}")
         if len(set(labels)) != len(labels):
             raise EventError("labels", "lists a label twice")
         self._set("labels", labels)
@@ -160,7 +156,7 @@ class Count(OperatorSpec):
         """The counted types."""
         return self.events
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Subscribe a fresh state to the counted types."""
         rt = _CountRuntime(self, engine)
         for t in self.events:
@@ -170,7 +166,7 @@ class Count(OperatorSpec):
 class _CountRuntime(Runtime):
     __slots__ = ("_at_least", "_counts", "_index", "_labels", "_last", "_window", "_within")
 
-    def __init__(self, spec: Count, engine: Engine) -> None:
+    def __init__(self, spec: Count, engine: Host) -> None:
         super().__init__(spec, engine)
         self._index = {t: i for i, t in enumerate(spec.events)}
         self._labels = spec.labels
@@ -258,7 +254,7 @@ class Collection(OperatorSpec):
         """The collected types."""
         return tuple(t for t, _ in self.require)
 
-    def build(self, engine: Engine) -> None:
+    def build(self, engine: Host) -> None:
         """Subscribe a fresh state to the collected types."""
         rt = _CollectionRuntime(self, engine)
         for t, _ in self.require:
@@ -268,7 +264,7 @@ class Collection(OperatorSpec):
 class _CollectionRuntime(Runtime):
     __slots__ = ("_bufs", "_need", "_within")
 
-    def __init__(self, spec: Collection, engine: Engine) -> None:
+    def __init__(self, spec: Collection, engine: Host) -> None:
         super().__init__(spec, engine)
         self._need = spec.require
         self._bufs: dict[str, deque[Event]] = {t: deque() for t, _ in spec.require}
@@ -291,4 +287,3 @@ class _CollectionRuntime(Runtime):
             buf = bufs[typ]
             parts.extend(buf.popleft() for _ in range(n))
         self.raise_event(t, ev.robot, ev.location, _by_time(parts), {"count": len(parts)})
-
