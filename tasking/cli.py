@@ -149,8 +149,10 @@ def _parser() -> _Parser:
     )
     mi.add_argument("--commands", type=Path, default=None, metavar="FILE")
     _add_solver_args(mi)
+    from tasking import assign_cli
     from tasking.events import cli as events_cli
 
+    assign_cli.add_parser(sub)
     events_cli.add_parser(sub)
     return parser
 
@@ -343,6 +345,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from tasking.events import cli as events_cli
 
             return events_cli.run(args)
+        if args.command == "assign":
+            from tasking import assign_cli
+
+            return assign_cli.run(args)
         handler = {"solve": _cmd_solve, "stats": _cmd_stats, "mission": _cmd_mission}[args.command]
         return handler(args)
     except _InputError as exc:

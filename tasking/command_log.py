@@ -16,7 +16,9 @@ Recency (thesis 5.3.3), applied per robot-task pair only:
 - Every other hard command binds together with the rest.  A set of them
   that cannot all hold is infeasible and handled by the planner's policy;
   nothing is dropped silently.
-- A command about a task that is already done lapses.
+- A command about a task that is already done, or that the supervisor
+  deleted, lapses.
+- A newer soft interrupt replaces a hard one (as a soft forbid does a forbid).
 
 Mission edits (add, delete, modify) are applied in order before allocation.
 Fields a supervisor modified are locked: :meth:`MissionState.robot_update`
@@ -300,10 +302,11 @@ class CommandLog:
         n, m = instance.n, instance.m
         cmds = self.allocation_commands
         labels = tuple(c.label for c in cmds)
-        factor = np.ones((n, m))
-        pref_stamp = np.full((n, m), -1, dtype=np.int64)
-        forbid_stamp = np.full((n, m), -1, dtype=np.int64)
-        forbid_src = np.full((n, m), -1, dtype=np.int64)
+        # Two layers, combined per pair by the newer stamp at the end: per-task vectors for
+        # commands that target every robot, and dense (n, m) arrays, allocated only when some
+        # command targets a subset of robots.  Writing every robot x task-type pair per command
+        # was the bottleneck on large logs.
+        layers = _Layers(n, m)
         int_stamp = np.full(n, -1, dtype=np.int64)
         int_ever = np.full(n, -1, dtype=np.int64)  # a resume does not revive what an interrupt replaced
         int_src = np.full(n, -1, dtype=np.int64)
@@ -354,24 +357,22 @@ class CommandLog:
         for pos, c in enumerate(cmds):
             stamp = int(c.stamp or 0)
             if isinstance(c, Forbid):
-                ri, tj = robots_of(c.robots, pos), tasks_of(c.tasks, c.task_types, pos)
-                ix = np.ix_(ri, tj)
+                ri = None if c.robots is None else robots_of(c.robots, pos)
+                tj = tasks_of(c.tasks, c.task_types, pos)
                 if c.hard:
-                    forbid_stamp[ix] = stamp
-                    forbid_src[ix] = pos
+                    layers.forbid(ri, tj, stamp, pos)
                 else:
-                    factor[ix] = c.factor
-                    pref_stamp[ix] = stamp
+                    layers.prefer(ri, tj, stamp, c.factor)
             elif isinstance(c, Prefer):
-                ix = np.ix_(robots_of(c.robots, pos), tasks_of(c.tasks, c.task_types, pos))
-                factor[ix] = c.factor
-                pref_stamp[ix] = stamp
+                ri = None if c.robots is None else robots_of(c.robots, pos)
+                layers.prefer(ri, tasks_of(c.tasks, c.task_types, pos), stamp, c.factor)
             elif isinstance(c, Interrupt):
                 i = int(robots_of((c.robot,), pos)[0])
                 if c.hard:
                     int_stamp[i], int_src[i], int_ever[i] = stamp, pos, stamp
-                else:
+                else:  # a newer soft interrupt replaces a hard one, as a soft forbid does a forbid
                     soft_int[i] = c.factor
+                    int_stamp[i], int_src[i] = -1, -1
             elif isinstance(c, Resume):
                 i = int(robots_of((c.robot,), pos)[0])
                 int_stamp[i], int_src[i], soft_int[i] = -1, -1, 1.0
@@ -383,8 +384,7 @@ class CommandLog:
                 elif c.hard:
                     assigns.append((pos, c, j, ri))
                 else:
-                    factor[ri, j] = c.factor
-                    pref_stamp[ri, j] = stamp
+                    layers.prefer(None if c.robot is None else ri, np.array([j]), stamp, c.factor)
                     if c.deadline is not None:
                         soft_dl.append((j, c.deadline))
             elif isinstance(c, Group):
@@ -416,6 +416,7 @@ class CommandLog:
                     excl.append(ResolvedExclude(rr, aa, bb, c.label))
                 else:
                     pair_f.append((rr, aa, bb, c.factor))
+        pref_stamp, factor, forbid_stamp, forbid_src = layers.combine()
         # forbid against prefer: the newer one wins on the pair
         forbidden = (forbid_stamp >= 0) & (forbid_stamp > pref_stamp)
         factor = np.where(forbidden, 1.0, factor) * soft_int[:, None]
@@ -454,6 +455,63 @@ class CommandLog:
         )
 
 
+class _Layers:
+    """Latest preference and forbid per pair, kept per task where a command covers all robots."""
+
+    def __init__(self, n: int, m: int) -> None:
+        self.n, self.m = n, m
+        self.g_pref = np.full(m, -1, dtype=np.int32)
+        self.g_factor = np.ones(m)
+        self.g_forbid = np.full(m, -1, dtype=np.int32)
+        self.g_src = np.full(m, -1, dtype=np.int32)
+        self.d: dict[str, NDArray[Any]] | None = None
+
+    def _dense(self) -> dict[str, NDArray[Any]]:
+        if self.d is None:
+            n, m = self.n, self.m
+            self.d = {
+                "pref": np.full((n, m), -1, dtype=np.int32),
+                "factor": np.ones((n, m)),
+                "forbid": np.full((n, m), -1, dtype=np.int32),
+                "src": np.full((n, m), -1, dtype=np.int32),
+            }
+        return self.d
+
+    def prefer(self, robots: IntArray | None, tasks: IntArray, stamp: int, factor: float) -> None:
+        if robots is None:
+            self.g_pref[tasks], self.g_factor[tasks] = stamp, factor
+        else:
+            d, ix = self._dense(), np.ix_(robots, tasks)
+            d["pref"][ix], d["factor"][ix] = stamp, factor
+
+    def forbid(self, robots: IntArray | None, tasks: IntArray, stamp: int, pos: int) -> None:
+        if robots is None:
+            self.g_forbid[tasks], self.g_src[tasks] = stamp, pos
+        else:
+            d, ix = self._dense(), np.ix_(robots, tasks)
+            d["forbid"][ix], d["src"][ix] = stamp, pos
+
+    def combine(self) -> tuple[IntArray, FloatArray, IntArray, IntArray]:
+        """Per-pair (pref stamp, factor, forbid stamp, forbid source)."""
+        shape = (self.n, self.m)
+        if self.d is None:
+            return (
+                np.broadcast_to(self.g_pref, shape),
+                np.broadcast_to(self.g_factor, shape),
+                np.broadcast_to(self.g_forbid, shape),
+                np.broadcast_to(self.g_src, shape),
+            )
+        d = self.d
+        newer_pref = d["pref"] > self.g_pref
+        newer_forbid = d["forbid"] > self.g_forbid
+        return (
+            np.where(newer_pref, d["pref"], self.g_pref),
+            np.where(newer_pref, d["factor"], self.g_factor),
+            np.where(newer_forbid, d["forbid"], self.g_forbid),
+            np.where(newer_forbid, d["src"], self.g_src),
+        )
+
+
 @dataclass(frozen=True)
 class MissionState:
     """An instance plus the task fields the supervisor has locked.
@@ -464,33 +522,38 @@ class MissionState:
         The current mission.
     locks : mapping task id -> frozenset of field names
         Fields set by the supervisor, protected from robot updates.
+    deleted : frozenset of str
+        Tasks deleted by the supervisor; commands about them lapse.
     """
 
     instance: Instance
     locks: Mapping[str, frozenset[str]] = field(default_factory=dict)
+    deleted: frozenset[str] = frozenset()
 
     def apply(self, c: Command) -> MissionState:
         """Apply one mission edit."""
         inst = self.instance
         if isinstance(c, AddTask):
-            return MissionState(_add_task(inst, c), self.locks)
+            return MissionState(_add_task(inst, c), self.locks, self.deleted - {c.task.id})
         if isinstance(c, DeleteTask):
             _require(inst, c.task, c)
             return MissionState(
-                inst.advance([c.task], {}, inst.t_now), {k: v for k, v in self.locks.items() if k != c.task}
+                inst.advance([c.task], {}, inst.t_now),
+                {k: v for k, v in self.locks.items() if k != c.task},
+                self.deleted | {c.task},
             )
         if isinstance(c, ModifyTask):
             j = _require(inst, c.task, c)
             new = _modified(inst, j, c.set, c.label)
             locks = dict(self.locks)
             locks[c.task] = frozenset(locks.get(c.task, frozenset()) | set(c.set))
-            return MissionState(new, locks)
+            return MissionState(new, locks, self.deleted)
         if isinstance(c, UnlockTask):
             _require(inst, c.task, c)
             locks = dict(self.locks)
             keep = frozenset() if c.fields is None else locks.get(c.task, frozenset()) - set(c.fields)
             locks[c.task] = keep
-            return MissionState(inst, locks)
+            return MissionState(inst, locks, self.deleted)
         raise CommandError(f"'{c.label}'", "is not a mission edit")
 
     def robot_update(self, task: str, values: Mapping[str, Any]) -> tuple[MissionState, tuple[str, ...]]:
@@ -508,7 +571,8 @@ class MissionState:
         free = {k: v for k, v in values.items() if k not in locked}
         if not free:
             return self, refused
-        return MissionState(_modified(self.instance, j, free, f"robot update of {task}"), self.locks), refused
+        new = _modified(self.instance, j, free, f"robot update of {task}")
+        return MissionState(new, self.locks, self.deleted), refused
 
 
 def _require(inst: Instance, tid: str, c: Command) -> int:

@@ -173,9 +173,10 @@ def run_mission(
     planner = planner or Planner()
     p = instance.horizon if horizon is None else horizon
     log = commands if isinstance(commands, CommandLog) else CommandLog(tuple(commands or ()))
-    instance = log.apply_edits(instance).instance
+    edited = log.apply_edits(instance)
+    instance = edited.instance
     allocation = CommandLog(log.allocation_commands)
-    done_all: list[str] = []
+    done_all: list[str] = list(edited.deleted)  # commands about deleted tasks lapse like done ones
     current = instance
     executed_all: dict[str, list[str]] = {r.id: [] for r in instance.robots}
     steps: list[MissionStep] = []

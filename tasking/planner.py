@@ -137,8 +137,9 @@ class Planner:
     ) -> Prepared:
         """Apply mission edits, resolve recency and translate the commands."""
         log = _as_log(commands)
-        edited = log.apply_edits(instance).instance
-        directives = log.resolve(edited, done)
+        state = log.apply_edits(instance)
+        edited = state.instance
+        directives = log.resolve(edited, {*done, *state.deleted})
         return Prepared(directives.apply(edited), directives, directives.requirements())
 
     def build(

@@ -166,3 +166,30 @@ def test_json_round_trip_of_every_kind():
     assert again == cmds
     with pytest.raises(CommandError, match="two commands share a stamp"):
         CommandLog((Resume(robot="r0", stamp=1), Resume(robot="r1", stamp=1)))
+
+
+def test_commands_about_a_deleted_task_lapse():
+    from tasking.planner import Planner
+
+    prep = Planner().prepare(inst(), [Assign(task="a", robot="r0"), DeleteTask(task="a")])
+    assert prep.directives.lapsed == ("#0 assign a to r0: task a is done",)
+    assert [t.id for t in prep.instance.tasks] == ["b", "c"]
+
+
+def test_newer_soft_interrupt_replaces_a_hard_one():
+    d = resolve(Interrupt(robot="r0"), Interrupt(robot="r0", hard=False, factor=3.0))
+    assert not d.interrupted[0] and not d.forbidden[0].any()
+    assert np.all(d.cost_factor[0] == 3.0)
+
+
+def test_all_robot_and_subset_commands_combine_by_recency():
+    d = resolve(
+        Prefer(tasks=("a",), factor=0.5),
+        Forbid(robots=("r1",), tasks=("a",)),
+        Prefer(task_types=("victim",), factor=2.0),
+    )
+    assert d.cost_factor[:, 0].tolist() == [2.0, 2.0] and not d.forbidden.any()
+    d = resolve(Prefer(robots=("r1",), tasks=("a",), factor=0.5), Forbid(tasks=("a",)))
+    assert d.forbidden[:, 0].tolist() == [True, True]
+    d = resolve(Forbid(tasks=("a",)), Prefer(robots=("r1",), tasks=("a",), factor=0.5))
+    assert d.forbidden[:, 0].tolist() == [True, False] and d.cost_factor[1, 0] == 0.5
