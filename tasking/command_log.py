@@ -312,7 +312,7 @@ class CommandLog:
         int_src = np.full(n, -1, dtype=np.int64)
         soft_int = np.ones(n)
         types = np.array([t.type for t in instance.tasks], dtype=object)
-        known_types = set(types.tolist())
+        by_type = {tp: np.flatnonzero(types == tp) for tp in set(types.tolist())}
         lapsed: list[str] = []
         assigns: list[tuple[int, Assign, int, IntArray]] = []  # (log pos, cmd, task, robots)
         groups: list[ResolvedGroup] = []
@@ -349,9 +349,9 @@ class CommandLog:
                 if j is not None:
                     sel[j] = True
             for tp in tps or ():
-                if tp not in known_types:
+                if tp not in by_type:
                     raise CommandError(f"'{labels[pos]}'", f"no task has type {tp!r}")
-                sel |= types == tp
+                sel[by_type[tp]] = True
             return np.flatnonzero(sel).astype(np.int64)
 
         for pos, c in enumerate(cmds):
@@ -434,7 +434,7 @@ class CommandLog:
                 continue
             override[holds, j] = True
             resolved.append(
-                ResolvedAssign(j, tuple(int(i) for i in holds), c.within_first, c.deadline, c.label)
+                ResolvedAssign(j, tuple(holds.tolist()), c.within_first, c.deadline, c.label)
             )
         forbidden &= ~override
         by_interrupt = interrupted[:, None] & ~override & ~forbidden
