@@ -122,6 +122,31 @@ def _parser() -> _Parser:
         help="planning horizon (default: the instance's)",
     )
     s.add_argument(
+        "--incumbents",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write each incumbent as JSON + PNG into DIR (needs the plot extra)",
+    )
+    s.add_argument(
+        "--stop-when",
+        default=None,
+        metavar="RULE",
+        help="stop on the first incumbent a rule accepts: gap<X (e.g. gap<0.01, gap<1%%) or rooms-separated",
+    )
+    s.add_argument(
+        "--supervise",
+        action="store_true",
+        help="show each incumbent and read stop/continue from standard input",
+    )
+    s.add_argument(
+        "--t-veto",
+        type=_positive_float,
+        default=10.0,
+        metavar="S",
+        help="seconds before an unanswered incumbent query continues (default 10)",
+    )
+    s.add_argument(
         "--write-model",
         type=Path,
         default=None,
@@ -253,7 +278,24 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             write_model(planner.build(inst, args.horizon, commands), args.write_model)
         except (OSError, ValueError) as exc:
             raise _InputError(f"--write-model: {exc}") from None
-    plan = planner.solve(inst, args.horizon, commands)
+    from tasking.supervise import build_watch
+
+    try:
+        watch, cleanup = build_watch(
+            inst,
+            incumbents=args.incumbents,
+            stop_when=args.stop_when,
+            supervise=args.supervise,
+            t_veto=args.t_veto,
+            show=sys.stderr if args.json else sys.stdout,
+            answers=sys.stdin if args.supervise else None,
+        )
+    except ValueError as exc:
+        raise _InputError(str(exc)) from None
+    try:
+        plan = planner.solve(inst, args.horizon, commands, callback=watch)
+    finally:
+        cleanup()
     if args.json:
         print(json.dumps(_plan_json(plan)))
     else:

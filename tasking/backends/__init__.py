@@ -33,6 +33,9 @@ class BackendSpec:
 
 BACKENDS: dict[str, BackendSpec] = {
     "highs": BackendSpec("tasking.backends.highs", "HighsBackend", "highspy", None),
+    "scip": BackendSpec("tasking.backends.scip", "ScipBackend", "pyscipopt", "scip"),
+    "cvxpy-highs": BackendSpec("tasking.backends.cvxpy_backend", "CvxpyHighsBackend", "cvxpy", "cvxpy"),
+    "cvxpy-scip": BackendSpec("tasking.backends.cvxpy_backend", "CvxpyScipBackend", "cvxpy", "cvxpy"),
 }
 
 

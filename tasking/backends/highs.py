@@ -183,7 +183,11 @@ class HighsBackend:
                         e.interrupt()
 
                 h.cbMipImprovingSolution.subscribe(improving)
+                # cbMipInterrupt only runs in the tree search; the LP interrupt hooks also reach a
+                # stop asked for during presolve and the root node
                 h.cbMipInterrupt.subscribe(interrupt)
+                h.cbSimplexInterrupt.subscribe(interrupt)
+                h.cbIpmInterrupt.subscribe(interrupt)
             run_status = h.run()
         except Exception as exc:  # solver-side failure, reported not raised
             return SolverResult(Status.ERROR, None, message=f"HiGHS failed: {exc}", presolved=presolved)
@@ -213,7 +217,9 @@ class HighsBackend:
         else:
             status = Status.ERROR
         if guard.stop and has_sol and status in (Status.FEASIBLE, Status.OPTIMAL, Status.ERROR):
-            status = Status.STOPPED if ms != S.kOptimal else Status.OPTIMAL
+            # the plan stopped on is the one returned, even if HiGHS reached its optimum before
+            # an interrupt hook ran (a solve that ends in presolve or at the root node)
+            status = Status.STOPPED if (ms != S.kOptimal or guard.stop_x is not None) else Status.OPTIMAL
         message = h.modelStatusToString(ms)
         if guard.error:
             message = f"{message}; incumbent callback raised {guard.error}"
