@@ -433,9 +433,7 @@ class CommandLog:
                 lapsed.append(f"{c.label}: overridden by a newer forbid or interrupt")
                 continue
             override[holds, j] = True
-            resolved.append(
-                ResolvedAssign(j, tuple(holds.tolist()), c.within_first, c.deadline, c.label)
-            )
+            resolved.append(ResolvedAssign(j, tuple(holds.tolist()), c.within_first, c.deadline, c.label))
         forbidden &= ~override
         by_interrupt = interrupted[:, None] & ~override & ~forbidden
         forbidden |= by_interrupt
