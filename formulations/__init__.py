@@ -6,10 +6,14 @@ module docstring:
 
 - :mod:`formulations.thesis` -- (5.1)-(5.25) exactly as the thesis writes them;
 - :mod:`formulations.exact` -- the default, a layered arc-flow model that
-  fixes the thesis's defects.
+  fixes the thesis's defects;
+- :mod:`formulations.circuit` -- per-robot circuits for CP-SAT, same optimum
+  as ``exact``.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 from formulations.base import Formulation, Routes
 from formulations.model import Block, MilpModel, ModelBuilder, ProblemArrays
@@ -23,12 +27,15 @@ __all__ = [
     "Routes",
     "get_formulation",
     "FORMULATION_NAMES",
+    "MODEL_KIND",
 ]
 
-FORMULATION_NAMES = ("exact", "thesis")
+FORMULATION_NAMES = ("exact", "thesis", "circuit")
+MODEL_KIND = {"exact": "milp", "thesis": "milp", "circuit": "circuit"}
+"""The kind of model each formulation builds (a backend declares the kind it solves)."""
 
 
-def get_formulation(name: str) -> Formulation:
+def get_formulation(name: str) -> Formulation[Any]:
     """Return the formulation registered as ``name``.
 
     Raises
@@ -44,4 +51,8 @@ def get_formulation(name: str) -> Formulation:
         from formulations.thesis import ThesisFormulation
 
         return ThesisFormulation()
+    if name == "circuit":
+        from formulations.circuit import CircuitFormulation
+
+        return CircuitFormulation()
     raise ValueError(f"unknown formulation {name!r}; choose one of {', '.join(FORMULATION_NAMES)}")

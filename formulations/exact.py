@@ -93,13 +93,14 @@ the tests check it against brute force.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formulations.base import Routes
 from formulations.model import MilpModel, ModelBuilder, ProblemArrays
-from formulations.requirements import AssignReq, Requirement, apply_requirements
+from formulations.requirements import AssignReq, GroupReq, Requirement, apply_requirements
 
 __all__ = ["ExactFormulation", "time_bounds"]
 
@@ -229,7 +230,18 @@ class ExactFormulation:
         return self.extend(data, mb.build(), requirements)
 
     def extend(self, data: ProblemArrays, model: MilpModel, requirements: Sequence[Requirement]) -> MilpModel:
-        """Append supervisor requirements to a built model (:mod:`formulations.requirements`)."""
+        """Append supervisor requirements to a built model (:mod:`formulations.requirements`).
+
+        A requirement that treats identical robots differently (forbid,
+        exclude, or an assignment to some robots only) makes the symmetry
+        breaking rows (X4) invalid, so they are freed (lower bound -inf).
+        """
+        if any(_asymmetric(r, data.n) for r in requirements):
+            for b in model.row_blocks:
+                if b.name == "(X4)":
+                    lo = model.row_lo.copy()
+                    lo[b.start : b.stop] = -np.inf
+                    model = replace(model, row_lo=lo)
         return apply_requirements(model, requirements, _ExactIndex(data, model), data.n)
 
     def _add_timing(
@@ -478,6 +490,12 @@ class ExactFormulation:
             for b in route:
                 x[vb.start + b] = 1.0
         return x
+
+
+def _asymmetric(req: Requirement, n: int) -> bool:
+    if isinstance(req, AssignReq):
+        return len(set(req.robots)) != n
+    return not isinstance(req, GroupReq)
 
 
 class _ExactIndex:

@@ -76,9 +76,9 @@ def _horizons(text: str) -> list[int]:
 def _add_solver_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--formulation",
-        default="exact",
+        default=None,
         choices=FORMULATION_NAMES,
-        help="MILP formulation (default: exact)",
+        help="formulation (default: exact; circuit for --backend cpsat)",
     )
     p.add_argument("--backend", default="highs", choices=sorted(BACKENDS), help="solver backend")
     p.add_argument(

@@ -23,11 +23,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from formulations import get_formulation
+from formulations import MODEL_KIND, get_formulation
 from formulations.model import MilpModel
 from formulations.requirements import Requirement
 from tasking.backends import SolveOptions, get_backend
@@ -40,6 +40,7 @@ from tasking.plan import ModelStats, Plan, Status, evaluate
 __all__ = ["POLICIES", "PlanCallback", "PlanIncumbent", "Planner", "Prepared", "solve"]
 
 Policy = Literal["reject", "explain", "slack"]
+Model = Any  # MilpModel, or formulations.circuit.CircuitModel for the CP-SAT backend
 POLICIES: tuple[Policy, ...] = ("reject", "explain", "slack")
 
 
@@ -106,8 +107,9 @@ class Planner:
 
     Parameters
     ----------
-    formulation : str
-        ``"exact"`` (default) or ``"thesis"``.
+    formulation : str, optional
+        ``"exact"``, ``"thesis"`` or ``"circuit"``; default: ``"exact"`` for
+        MILP backends and ``"circuit"`` for CP-SAT.
     backend : str
         Solver backend name (``"highs"``).
     options : SolveOptions
@@ -116,18 +118,31 @@ class Planner:
         What to do when hard commands conflict (module docstring).
     """
 
-    formulation: str = "exact"
+    formulation: str | None = None
     backend: str = "highs"
     options: SolveOptions = SolveOptions()
     on_infeasible: Policy = "reject"
 
     def __post_init__(self) -> None:
-        get_formulation(self.formulation)  # fail early on a bad name
-        get_backend(self.backend)
+        kind = get_backend(self.backend).capabilities.model
+        if self.formulation is None:  # the backend's natural formulation
+            object.__setattr__(self, "formulation", "exact" if kind == "milp" else kind)
+        get_formulation(self.formulation or "")  # fail early on a bad name
+        if MODEL_KIND[self.formulation or ""] != kind:
+            fits = [f for f, k in MODEL_KIND.items() if k == kind]
+            raise ValueError(
+                f"backend {self.backend!r} solves formulation {' or '.join(repr(f) for f in fits)}, "
+                f"not {self.formulation!r}"
+            )
         if self.on_infeasible not in POLICIES:
             raise ValueError(
                 f"on_infeasible must be one of {', '.join(POLICIES)}, got {self.on_infeasible!r}"
             )
+
+    @property
+    def _form(self) -> str:
+        assert self.formulation is not None  # set in __post_init__
+        return self.formulation
 
     def prepare(
         self,
@@ -147,10 +162,10 @@ class Planner:
         instance: Instance,
         horizon: int | None = None,
         commands: CommandLog | Sequence[Command] | None = None,
-    ) -> MilpModel:
+    ) -> Model:
         """Build (without solving) the model for ``instance`` and ``commands``."""
         prep = self.prepare(instance, commands)
-        return get_formulation(self.formulation).build(prep.instance.arrays(horizon), prep.requirements)
+        return get_formulation(self._form).build(prep.instance.arrays(horizon), prep.requirements)
 
     def solve(
         self,
@@ -246,8 +261,8 @@ class Planner:
         res = get_backend(self.backend).solve(model, replace(self.options, presolve_stats=False))
         return res.status is Status.INFEASIBLE
 
-    def _model(self, prep: Prepared, horizon: int | None, reqs: Sequence[Requirement]) -> MilpModel:
-        return get_formulation(self.formulation).build(prep.instance.arrays(horizon), reqs)
+    def _model(self, prep: Prepared, horizon: int | None, reqs: Sequence[Requirement]) -> Model:
+        return get_formulation(self._form).build(prep.instance.arrays(horizon), reqs)
 
     def _solve_prepared(
         self,
@@ -258,7 +273,7 @@ class Planner:
         start: Mapping[str, Sequence[str]] | None = None,
     ) -> Plan:
         instance = prep.instance
-        form = get_formulation(self.formulation)
+        form = get_formulation(self._form)
         backend = get_backend(self.backend)
         data = instance.arrays(horizon)
         t0 = time.perf_counter()
@@ -392,7 +407,7 @@ def solve(
     *,
     horizon: int | None = None,
     commands: CommandLog | Sequence[Command] | None = None,
-    formulation: str = "exact",
+    formulation: str | None = None,
     backend: str = "highs",
     options: SolveOptions | None = None,
     on_infeasible: Policy = "reject",

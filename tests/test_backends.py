@@ -80,6 +80,13 @@ def _capabilities(name: str) -> Capabilities:
 
 
 NAMES = list(BACKENDS)
+
+
+def MILP(c: Capabilities) -> bool:  # noqa: N802 - a predicate used as a constant
+    """Backends that take MilpModel directly (the model-level cases)."""
+    return c.model == "milp"
+
+
 CAPS = {n: _capabilities(n) for n in NAMES}
 
 
@@ -289,7 +296,7 @@ def test_cvxpy_scip_without_pyscipopt_names_both_extras(monkeypatch: pytest.Monk
 
 
 @pytest.mark.parametrize("case", list(MODEL_CASES))
-@pytest.mark.parametrize("name", backends())
+@pytest.mark.parametrize("name", backends(MILP))
 def test_canonical_model_optimum(name: str, case: str) -> None:
     make, optimum, x_opt = MODEL_CASES[case]
     model = make()
@@ -301,7 +308,7 @@ def test_canonical_model_optimum(name: str, case: str) -> None:
     assert res.gap == pytest.approx(relative_gap(res.objective, res.bound), nan_ok=True)
 
 
-@pytest.mark.parametrize("name", backends())
+@pytest.mark.parametrize("name", backends(MILP))
 def test_infeasible_model(name: str) -> None:
     model = lp_infeasible()
     res = solve_model(name, model)
@@ -320,7 +327,7 @@ def test_infeasible_model(name: str) -> None:
         assert solve_model(name, only_rows(model, rest)).status is Status.OPTIMAL, (rows, r)
 
 
-@pytest.mark.parametrize("name", backends())
+@pytest.mark.parametrize("name", backends(MILP))
 def test_integer_infeasible_model(name: str) -> None:
     model = integer_infeasible()
     res = solve_model(name, model)
@@ -330,14 +337,14 @@ def test_integer_infeasible_model(name: str) -> None:
         assert solve_model(name, only_rows(model, list(res.iis_rows))).status is Status.INFEASIBLE
 
 
-@pytest.mark.parametrize("name", backends())
+@pytest.mark.parametrize("name", backends(MILP))
 def test_unbounded_lp(name: str) -> None:
     res = solve_model(name, unbounded_lp())
     assert res.status is Status.UNBOUNDED, res.message
     check_no_plan(res)
 
 
-@pytest.mark.parametrize("name", backends())
+@pytest.mark.parametrize("name", backends(MILP))
 def test_time_limit_without_incumbent_gives_no_solution(name: str) -> None:
     # cvxpy/HiGHS reports "user_limit" and a zero vector here: it must not become a plan
     res = solve_model(name, market_split(), SolveOptions(time_limit=0.3, presolve_stats=False))
@@ -346,7 +353,7 @@ def test_time_limit_without_incumbent_gives_no_solution(name: str) -> None:
     assert res.solve_seconds < 10.0
 
 
-@pytest.mark.parametrize("name", backends())
+@pytest.mark.parametrize("name", backends(MILP))
 def test_empty_model(name: str) -> None:
     model = ModelBuilder("empty").build()
     res = solve_model(name, replace(model, offset=2.5))
@@ -392,10 +399,11 @@ def test_random_instances_match_brute_force(name: str, instance: Instance) -> No
 
 def test_all_backends_agree() -> None:
     names = [n for n in NAMES if _unavailable(n) is None]
+    milp = [n for n in names if MILP(CAPS[n])]
     assert "highs" in names
     for case, (make, _, _) in MODEL_CASES.items():
         model = make()
-        got = {n: solve_model(n, model) for n in names}
+        got = {n: solve_model(n, model) for n in milp}
         assert {r.status for r in got.values()} == {Status.OPTIMAL}, case
         values = [r.objective for r in got.values()]
         assert max(values) - min(values) <= 1e-5 * max(1.0, abs(values[0])), (case, values)
@@ -407,7 +415,7 @@ def test_all_backends_agree() -> None:
         assert max(values) - min(values) <= 1e-5 * max(1.0, abs(values[0])), (case, values)
     for make in (lp_infeasible, integer_infeasible, unbounded_lp):
         model = make()
-        assert len({solve_model(n, model).status for n in names}) == 1, model.name
+        assert len({solve_model(n, model).status for n in milp}) == 1, model.name
 
 
 # ---------------------------------------------------------------- callbacks
@@ -506,7 +514,7 @@ def test_mip_start_keeps_the_optimum(name: str, case: str) -> None:
 
 
 @pytest.mark.parametrize("presolve_stats", [False, True])
-@pytest.mark.parametrize("name", backends(lambda c: c.mip_start))
+@pytest.mark.parametrize("name", backends(lambda c: c.mip_start and c.model == "milp"))
 def test_mip_start_vector_with_unknowns(name: str, presolve_stats: bool) -> None:
     model = mixed()
     start = np.array([3.0, np.nan, 1.0, np.nan])  # integers known, continuous unknown
@@ -519,7 +527,7 @@ def test_mip_start_vector_with_unknowns(name: str, presolve_stats: bool) -> None
 # ------------------------------------------------------------ settings
 
 
-@pytest.mark.parametrize("name", backends())
+@pytest.mark.parametrize("name", backends(MILP))
 def test_thread_count_may_change_between_solves(name: str) -> None:
     # HiGHS keeps its first thread count process-wide unless the scheduler is reset
     model = knapsack()

@@ -306,3 +306,19 @@ def test_soft_forms_never_make_a_feasible_instance_infeasible(case):
     soft = [c.__class__(**{**c.__dict__, "hard": False}) if hasattr(c, "hard") else c for c in cmds]
     plan = Planner().solve(inst, commands=soft)
     assert plan.status is Status.OPTIMAL and plan.refused == ()
+
+
+def test_symmetry_breaking_gives_way_to_robot_specific_commands():
+    """(X4) orders identical robots by task count; a command for one of them must still hold."""
+    robots = (Robot("a"), Robot("b"))
+    tasks = (Task("t0", revenue=10.0), Task("t1", revenue=10.0))
+    K = np.full((2, 3, 2), 1.0)
+    inst = Instance(robots=robots, tasks=tasks, costs=K, horizon=2)
+    cmds = [Assign(task="t0", robot="b"), Assign(task="t1", robot="b")]
+    for formulation in FORMULATIONS:
+        plan = Planner(formulation).solve(inst, commands=cmds)
+        assert plan.status is Status.OPTIMAL and plan.routes["b"] and not plan.routes["a"]
+        assert plan.objective == pytest.approx(-18.0)
+    model = Planner().build(inst, commands=cmds)
+    x4 = next(b for b in model.row_blocks if b.name == "(X4)")
+    assert np.all(np.isneginf(model.row_lo[x4.start : x4.stop]))

@@ -33,6 +33,7 @@ class BackendSpec:
 
 BACKENDS: dict[str, BackendSpec] = {
     "highs": BackendSpec("tasking.backends.highs", "HighsBackend", "highspy", None),
+    "cpsat": BackendSpec("tasking.backends.cpsat", "CpSatBackend", "ortools", "ortools"),
     "scip": BackendSpec("tasking.backends.scip", "ScipBackend", "pyscipopt", "scip"),
     "cvxpy-highs": BackendSpec("tasking.backends.cvxpy_backend", "CvxpyHighsBackend", "cvxpy", "cvxpy"),
     "cvxpy-scip": BackendSpec("tasking.backends.cvxpy_backend", "CvxpyScipBackend", "cvxpy", "cvxpy"),

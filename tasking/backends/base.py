@@ -6,7 +6,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +23,7 @@ __all__ = [
     "SolveOptions",
     "SolverResult",
     "relative_gap",
+    "require_milp",
 ]
 
 
@@ -35,6 +36,7 @@ class Capabilities:
     iis: bool = False
     mip_start: bool = False
     presolve_stats: bool = False
+    model: str = "milp"  # "milp": any MilpModel formulation; "circuit": formulations.circuit only
 
 
 @dataclass(frozen=True)
@@ -200,6 +202,15 @@ class CallbackGuard:
         return self.stop
 
 
+def require_milp(model: Any, backend: str) -> MilpModel:
+    """Return ``model`` if it is a :class:`MilpModel`, else raise a clear TypeError."""
+    if not isinstance(model, MilpModel):
+        raise TypeError(
+            f"backend {backend!r} solves MILP models (formulations exact, thesis), not {type(model).__name__}"
+        )
+    return model
+
+
 def relative_gap(objective: float, bound: float) -> float:
     """``|objective - bound| / max(1, |objective|)`` (``nan`` if either is unknown)."""
     if not (math.isfinite(objective) and math.isfinite(bound)):
@@ -223,7 +234,7 @@ class Backend(Protocol):
 
     def solve(
         self,
-        model: MilpModel,
+        model: Any,
         options: SolveOptions,
         *,
         callback: IncumbentCallback | None = None,
@@ -233,8 +244,8 @@ class Backend(Protocol):
 
         Parameters
         ----------
-        model : MilpModel
-            The model.
+        model : MilpModel or CircuitModel
+            The model, of the kind ``capabilities.model`` names.
         options : SolveOptions
             Limits and settings.
         callback : callable, optional

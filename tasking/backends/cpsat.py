@@ -297,10 +297,15 @@ class CpSatBackend:
     capabilities : Capabilities
         MIP, incumbent callbacks, infeasible cores of the supervisor rows
         (IIS), solution hints (MIP start); no presolve statistics.
+    formulations : tuple of str
+        The formulations whose models it solves (``"circuit"``).
     """
 
     name = "cpsat"
-    capabilities = Capabilities(mip=True, callbacks=True, iis=True, mip_start=True, presolve_stats=False)
+    capabilities = Capabilities(
+        mip=True, callbacks=True, iis=True, mip_start=True, presolve_stats=False, model="circuit"
+    )
+    formulations = ("circuit",)
 
     def __init__(self, parameters: dict[str, Any] | None = None) -> None:
         self.parameters = {**DEFAULT_PARAMETERS, **(parameters or {})}
@@ -364,7 +369,8 @@ class CpSatBackend:
         elapsed = time.perf_counter() - t0
         has_sol = code in (cpm.OPTIMAL, cpm.FEASIBLE)
         if code == cpm.OPTIMAL:
-            status = Status.OPTIMAL
+            # a stop asked on an incumbent returns that incumbent, even if the search then closed
+            status = Status.STOPPED if (guard.stop and shown) else Status.OPTIMAL
         elif code == cpm.FEASIBLE:
             status = Status.STOPPED if guard.stop else Status.FEASIBLE
         elif code == cpm.INFEASIBLE:

@@ -49,6 +49,7 @@ from tasking.backends.base import (
     SolveOptions,
     SolverResult,
     relative_gap,
+    require_milp,
 )
 from tasking.plan import Status
 
@@ -144,6 +145,7 @@ class _CvxpyBackend:
 
         ``callback`` and ``start`` are ignored (capabilities false).
         """
+        model = require_milp(model, self.name)
         if model.num_cols == 0:
             return _empty_result(model)
         t0 = time.perf_counter()

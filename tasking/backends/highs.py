@@ -20,6 +20,7 @@ from tasking.backends.base import (
     SolveOptions,
     SolverResult,
     relative_gap,
+    require_milp,
 )
 from tasking.plan import Status
 
@@ -147,6 +148,8 @@ class HighsBackend:
     ) -> SolverResult:
         """Solve ``model`` with HiGHS (see :meth:`Backend.solve`)."""
         import highspy
+
+        model = require_milp(model, self.name)
 
         if model.num_cols == 0:  # HiGHS answers "Empty" without a status; decide it here
             ok = bool(np.all(model.row_lo <= 0.0) and np.all(model.row_hi >= 0.0))

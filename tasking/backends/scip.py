@@ -30,6 +30,7 @@ from tasking.backends.base import (
     SolveOptions,
     SolverResult,
     relative_gap,
+    require_milp,
 )
 from tasking.plan import Status
 
@@ -211,6 +212,7 @@ class ScipBackend:
         start: NDArray[np.float64] | None = None,
     ) -> SolverResult:
         """Solve ``model`` with SCIP (see :meth:`Backend.solve`)."""
+        model = require_milp(model, self.name)
         guard = CallbackGuard(callback)
         t0 = time.perf_counter()
         presolved: tuple[int, int, int] | None = None
