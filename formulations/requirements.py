@@ -112,6 +112,13 @@ class RequirementIndex(Protocol):
         ...
 
 
+def _none_of(
+    mb: ModelBuilder, name: str, pairs: int, q: IntArray, cols: IntArray, label: str, slack: float | None
+) -> None:
+    """One row per pair: the pair's columns sum to 0 (forbidden visits, excluded moves)."""
+    mb.add_rows(name, (pairs,), ("pair",), [(q, cols, 1.0)], lo=0.0, hi=0.0, label=label, slack=slack)
+
+
 def apply_requirements(
     model: MilpModel, requirements: Sequence[Requirement], index: RequirementIndex, n: int
 ) -> MilpModel:
@@ -148,16 +155,7 @@ def apply_requirements(
                 mb.add_rows("(5.28)", (1,), ("cmd",), [(0, col, 1.0)], hi=req.deadline, label=lab, slack=sl)
         elif isinstance(req, ForbidReq):
             q, cols = index.visit(req.robots, req.tasks, None)
-            mb.add_rows(
-                "(5.29)",
-                (req.robots.size,),
-                ("pair",),
-                [(q, cols, 1.0)],
-                lo=0.0,
-                hi=0.0,
-                label=lab,
-                slack=sl,
-            )
+            _none_of(mb, "(5.29)", req.robots.size, q, cols, lab, sl)
         elif isinstance(req, GroupReq):
             robots = np.arange(n, dtype=np.int64)
             g = mb.add_cols("g", (n,), ("i",), ub=1.0, integer=True)
@@ -183,16 +181,7 @@ def apply_requirements(
             )
         elif isinstance(req, ExcludeReq):
             q, cols = index.arc(req.robots, req.a, req.b)
-            mb.add_rows(
-                "(5.34)",
-                (req.robots.size,),
-                ("pair",),
-                [(q, cols, 1.0)],
-                lo=0.0,
-                hi=0.0,
-                label=lab,
-                slack=sl,
-            )
+            _none_of(mb, "(5.34)", req.robots.size, q, cols, lab, sl)
         else:  # pragma: no cover - guarded by the type
             raise TypeError(f"unknown requirement {type(req).__name__}")
     return mb.build()

@@ -20,7 +20,6 @@ order ``stamp`` (its position in the log when not given) used for recency.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -472,16 +471,9 @@ def commands_from_json(data: Any) -> list[Command]:
 
 def load_commands(path: str | Path) -> list[Command]:
     """Read a command file (a JSON list)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CommandError(str(p), f"cannot be read ({exc.strerror or exc})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise CommandError(str(p), f"is not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    return commands_from_json(data)
+    from tasking.io import read_json
+
+    return commands_from_json(read_json(path, CommandError))
 
 
 def command_to_dict(cmd: Command) -> dict[str, Any]:

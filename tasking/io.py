@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +20,7 @@ __all__ = [
     "instance_from_dict",
     "instance_to_dict",
     "load_instance",
+    "read_json",
     "save_instance",
     "task_from_dict",
     "task_to_dict",
@@ -113,6 +114,19 @@ def instance_from_dict(data: Any) -> Instance:
     )
 
 
+def read_json(path: str | Path, error: Callable[[str, str], Exception]) -> Any:
+    """Parse a JSON file; a missing file or bad JSON raises ``error(path, problem)``."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise error(str(p), f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise error(str(p), f"is not valid JSON (line {exc.lineno}: {exc.msg})") from None
+
+
 def load_instance(path: str | Path) -> Instance:
     """Read an instance JSON file.
 
@@ -121,16 +135,7 @@ def load_instance(path: str | Path) -> Instance:
     InstanceError
         If the file is missing, is not JSON, or holds invalid data.
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InstanceError(str(p), f"cannot be read ({exc.strerror or exc})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InstanceError(str(p), f"is not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    return instance_from_dict(data)
+    return instance_from_dict(read_json(path, InstanceError))
 
 
 def _matrix_json(mat: np.ndarray) -> list[list[float | None]]:

@@ -51,6 +51,7 @@ from tasking.backends.base import (
     relative_gap,
     require_milp,
 )
+from tasking.backends.scip import SCIP_FINAL, SCIP_LIMITS
 from tasking.plan import Status
 
 __all__ = ["CvxpyHighsBackend", "CvxpyScipBackend"]
@@ -299,28 +300,9 @@ class CvxpyScipBackend(_CvxpyBackend):
     name = "cvxpy-scip"
     solver = "SCIP"
 
-    _FINAL: ClassVar[dict[str, Status]] = {
-        "optimal": Status.OPTIMAL,
-        "gaplimit": Status.OPTIMAL,
-        "infeasible": Status.INFEASIBLE,
-        "unbounded": Status.UNBOUNDED,
-        "inforunbd": Status.UNBOUNDED,
-    }
-    _LIMITS = frozenset(
-        {
-            "timelimit",
-            "userinterrupt",
-            "nodelimit",
-            "totalnodelimit",
-            "stallnodelimit",
-            "memlimit",
-            "sollimit",
-            "bestsollimit",
-            "restartlimit",
-            "primallimit",
-            "duallimit",
-        }
-    )
+    # the same status texts as the native SCIP backend (shared tables)
+    _FINAL: ClassVar[dict[str, Status]] = SCIP_FINAL
+    _LIMITS = SCIP_LIMITS
 
     def __init__(self) -> None:
         if importlib.util.find_spec("pyscipopt") is None:

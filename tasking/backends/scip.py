@@ -39,14 +39,14 @@ __all__ = ["ScipBackend"]
 _ROW_NAME = re.compile(r"^r(\d+)")
 
 # SCIP status -> shared status; limit statuses depend on whether a solution exists
-_FINAL = {
+SCIP_FINAL = {
     "optimal": Status.OPTIMAL,
     "gaplimit": Status.OPTIMAL,  # optimal within mip_rel_gap, as HiGHS reports it
     "infeasible": Status.INFEASIBLE,
     "unbounded": Status.UNBOUNDED,
     "inforunbd": Status.UNBOUNDED,
 }
-_LIMITS = frozenset(
+SCIP_LIMITS = frozenset(
     {
         "timelimit",
         "userinterrupt",
@@ -234,11 +234,11 @@ class ScipBackend:
         elapsed = time.perf_counter() - t0
         inf = s.infinity()
         has_sol = s.getNSols() > 0
-        if raw in _FINAL:
-            status = _FINAL[raw]
+        if raw in SCIP_FINAL:
+            status = SCIP_FINAL[raw]
             if status is Status.OPTIMAL and not has_sol:
                 status = Status.ERROR
-        elif raw in _LIMITS:
+        elif raw in SCIP_LIMITS:
             status = Status.FEASIBLE if has_sol else Status.NO_SOLUTION
         else:
             status = Status.ERROR
