@@ -45,7 +45,10 @@ def greedy_plan(instance: Instance, horizon: int | None = None) -> dict[str, tup
         cost = K[ii, row, :]  # (n, m) cost of appending each task
         arrive = t[:, None] + np.where(np.isfinite(E[ii, row, :]), E[ii, row, :], np.inf)
         done = np.maximum(arrive, data.t_min[None, :])
-        late = np.maximum(done - data.t_max[None, :], 0.0)
+        with np.errstate(invalid="ignore"):  # inf - inf where a task has no deadline and no move
+            late = np.where(
+                np.isfinite(data.t_max)[None, :], np.maximum(done - data.t_max[None, :], 0.0), 0.0
+            )
         gain = cost + data.alpha_idle * (done - arrive) + data.alpha_late * late - data.revenue[None, :]
         ok = free[None, :] & (count < p)[:, None] & np.isfinite(gain)
         ok &= ~(data.hard_deadline[None, :] & (late > 1e-9))
