@@ -57,8 +57,7 @@ def header(title: str, module: str, extra: Sequence[str] = ()) -> list[str]:
         "",
         f"- Command: `{command_line(module)}` (from the repository root)",
         f"- Date: {now}",
-        f"- Machine: nproc = {nproc()}, CPU: {cpu_model()}, "
-        f"{platform.system()} {platform.release()}",
+        f"- Machine: nproc = {nproc()}, CPU: {cpu_model()}, {platform.system()} {platform.release()}",
         f"- Python {platform.python_version()}, highspy {version_of('highspy')}, "
         f"numpy {version_of('numpy')}, scipy {version_of('scipy')}",
         *(f"- {e}" for e in extra),
@@ -139,3 +138,15 @@ def fmt(v: float, digits: int = 4) -> str:
     if fv != fv:
         return "-"
     return f"{fv:.{digits}g}"
+
+
+def write_report(lines: list[str], md_path: Path, csv_path: Path, png_path: Path, plotted: bool) -> None:
+    """Append the CSV/plot references to ``lines``, write the Markdown file and say what was written."""
+    lines += [
+        "",
+        f"CSV: `{csv_path.name}`"
+        + (f"; plot: `{png_path.name}`" if plotted else "; no plot (matplotlib not installed)"),
+        "",
+    ]
+    md_path.write_text("\n".join(lines), encoding="utf-8")
+    print("wrote", md_path, csv_path, png_path if plotted else "(no png)")

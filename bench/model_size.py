@@ -40,6 +40,7 @@ from bench._common import (
     median_time,
     pyplot,
     write_csv,
+    write_report,
 )
 from formulations import get_formulation
 from formulations.model import ProblemArrays
@@ -64,8 +65,7 @@ def random_instance(n: int, m: int, seed: int, variant: str) -> Instance:
     t_max = t_min + rng.uniform(20.0, 100.0, size=m)
     windows = variant == "windows"
     robots = tuple(
-        Robot(f"r{i}", "robot", location=tuple(robot_xy[i]), speed=float(speed[i]))
-        for i in range(n)
+        Robot(f"r{i}", "robot", location=tuple(robot_xy[i]), speed=float(speed[i])) for i in range(n)
     )
     tasks = tuple(
         Task(
@@ -173,9 +173,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> bool:
         sel = [r for r in rows if r["instance"] == "random" and r["variant"] == variant]
         for n in sorted({r["n"] for r in sel}):
             for name in FORMS:
-                pts = sorted(
-                    (r["p"], r[f"{name}_build_s"]) for r in sel if r["n"] == n and r["m"] == m_plot
-                )
+                pts = sorted((r["p"], r[f"{name}_build_s"]) for r in sel if r["n"] == n and r["m"] == m_plot)
                 if not pts:
                     continue
                 ls, mk = styles[name]
@@ -201,9 +199,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
-        prog="python -m bench.model_size", description=__doc__.split("\n")[0]
-    )
+    ap = argparse.ArgumentParser(prog="python -m bench.model_size", description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="reduced grid for CI smoke use")
     ap.add_argument("--seed", type=int, default=0, help="base seed of the random instances")
     ap.add_argument("--repeats", type=int, default=3, help="builds per configuration (median)")
@@ -239,17 +235,14 @@ def main(argv: list[str] | None = None) -> int:
     for p in rooms_ps:
         res = measure(rooms.arrays(p), args.repeats)
         room_rows.append(row_of("two_rooms", "shipped", rooms.n, rooms.m, p, res))
-        print(
-            f"two_rooms p={p}: thesis {res['thesis']['nnz']} nnz, exact {res['exact']['nnz']} nnz"
-        )
+        print(f"two_rooms p={p}: thesis {res['thesis']['nnz']} nnz, exact {res['exact']['nnz']} nnz")
 
     # Target: thesis model for n=10, m=100, p=5 builds in under 2 s (open instance).
     tgt = next(
         (
             r
             for r in rows
-            if r["variant"] == "open"
-            and (r["n"], r["m"], r["p"]) == (TARGET["n"], TARGET["m"], TARGET["p"])
+            if r["variant"] == "open" and (r["n"], r["m"], r["p"]) == (TARGET["n"], TARGET["m"], TARGET["p"])
         ),
         None,
     )
@@ -352,15 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         ],
         summary,
     )
-    lines += [
-        "",
-        f"CSV: `{csv_path.name}`"
-        + (f"; plot: `{png_path.name}`" if plotted else "; no plot (matplotlib not installed)"),
-        "",
-    ]
-    md_path = out_dir / f"model_size{suffix}.md"
-    md_path.write_text("\n".join(lines), encoding="utf-8")
-    print("wrote", md_path, csv_path, png_path if plotted else "(no png)")
+    write_report(lines, out_dir / f"model_size{suffix}.md", csv_path, png_path, plotted)
     return 0
 
 

@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bench._common import RESULTS, fmt, have_matplotlib, header, md_table, pyplot, write_csv
+from bench._common import RESULTS, fmt, have_matplotlib, header, md_table, pyplot, write_csv, write_report
 from tasking.backends import SolveOptions
 from tasking.instance import Instance
 from tasking.io import load_instance
@@ -171,9 +171,7 @@ def plot(solves: list[dict[str, Any]], missions: list[dict[str, Any]], path: Pat
     ax1.legend(fontsize=8)
     if missions:
         ps = [r["p"] for r in missions]
-        ax2.plot(
-            ps, [r["travel_cost"] for r in missions], "o-", color="tab:green", label="travel cost"
-        )
+        ax2.plot(ps, [r["travel_cost"] for r in missions], "o-", color="tab:green", label="travel cost")
         ax2.plot(
             ps,
             [r["mission_time"] for r in missions],
@@ -194,9 +192,7 @@ def plot(solves: list[dict[str, Any]], missions: list[dict[str, Any]], path: Pat
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
-        prog="python -m bench.two_rooms", description=__doc__.split("\n")[0]
-    )
+    ap = argparse.ArgumentParser(prog="python -m bench.two_rooms", description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="p in {1,2,3}, time limit 10 s")
     ap.add_argument(
         "--time-limit",
@@ -368,9 +364,7 @@ def main(argv: list[str] | None = None) -> int:
             for p, text, _ in ratios
         ],
     )
-    first_limit = next(
-        (r["p"] for r in solves if r["formulation"] == "thesis" and r["hit_limit"]), None
-    )
+    first_limit = next((r["p"] for r in solves if r["formulation"] == "thesis" and r["hit_limit"]), None)
     invalid = [r for r in solves if not r["valid"]]
     max_diff = max(
         (
@@ -384,16 +378,14 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "Notes:",
         "",
-        f"- The thesis formulation first hits its {limits['thesis']:g} s limit at p = "
-        f"{first_limit}."
+        f"- The thesis formulation first hits its {limits['thesis']:g} s limit at p = {first_limit}."
         if first_limit
         else f"- The thesis formulation never hits its {limits['thesis']:g} s limit here.",
         f"- Plans failing `validate`: {len(invalid)}"
         + (
             ""
             if not invalid
-            else " -- "
-            + "; ".join(f"{r['formulation']} p={r['p']}: {r['violations']}" for r in invalid)
+            else " -- " + "; ".join(f"{r['formulation']} p={r['p']}: {r['violations']}" for r in invalid)
         ),
         f"- Largest |solver objective - recomputed objective| of a thesis plan: "
         f"{fmt(max_diff, 3)} (two_rooms has no time windows, so the thesis's idle and "
@@ -436,15 +428,7 @@ def main(argv: list[str] | None = None) -> int:
                 for m in missions
             ],
         )
-    lines += [
-        "",
-        f"CSV: `{csv_path.name}`"
-        + (f"; plot: `{png_path.name}`" if plotted else "; no plot (matplotlib not installed)"),
-        "",
-    ]
-    md_path = out_dir / f"two_rooms{suffix}.md"
-    md_path.write_text("\n".join(lines), encoding="utf-8")
-    print("wrote", md_path, csv_path, png_path if plotted else "(no png)")
+    write_report(lines, out_dir / f"two_rooms{suffix}.md", csv_path, png_path, plotted)
     return 0
 
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from tasking.instance import InstanceError, Task
+from tasking.jsonfile import read_json
 
 __all__ = [
     "AddTask",
@@ -471,8 +472,6 @@ def commands_from_json(data: Any) -> list[Command]:
 
 def load_commands(path: str | Path) -> list[Command]:
     """Read a command file (a JSON list)."""
-    from tasking.io import read_json
-
     return commands_from_json(read_json(path, CommandError))
 
 

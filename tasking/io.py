@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from tasking.instance import Instance, InstanceError, Robot, Task
+from tasking.jsonfile import read_json
 
 __all__ = [
     "instance_from_dict",
@@ -112,19 +113,6 @@ def instance_from_dict(data: Any) -> Instance:
         name=top.get("name", "instance"),
         **kwargs,
     )
-
-
-def read_json(path: str | Path, error: Callable[[str, str], Exception]) -> Any:
-    """Parse a JSON file; a missing file or bad JSON raises ``error(path, problem)``."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise error(str(p), f"cannot be read ({exc.strerror or exc})") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise error(str(p), f"is not valid JSON (line {exc.lineno}: {exc.msg})") from None
 
 
 def load_instance(path: str | Path) -> Instance:

@@ -21,7 +21,6 @@ Operators whose outputs feed back into their own inputs are refused.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Mapping
 from collections.abc import Sequence as Seq
 from dataclasses import dataclass, field
@@ -34,6 +33,7 @@ from tasking.events.sequence import Negation, Sequence
 from tasking.events.tags import TagConfig
 from tasking.events.watchdog import SignOfLife
 from tasking.events.windows import And, Collection, Count
+from tasking.jsonfile import read_json
 
 __all__ = ["OPERATORS", "Rules", "load_rules", "operator_from_dict", "save_rules"]
 
@@ -144,12 +144,7 @@ class Rules:
 def load_rules(path: str | Path) -> Rules:
     """Read a RULES file; errors name the file and the field."""
     p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise EventError(str(p), f"cannot be read ({exc.strerror or exc})") from None
-    except json.JSONDecodeError as exc:
-        raise EventError(str(p), f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    data = read_json(p, EventError)
     try:
         return Rules.from_dict(data, "rules")
     except EventError as exc:

@@ -26,7 +26,6 @@ preliminary policy applies.
 from __future__ import annotations
 
 import enum
-import json
 from collections.abc import Iterable, Mapping
 from collections.abc import Sequence as Seq
 from dataclasses import dataclass, field
@@ -36,6 +35,7 @@ from typing import Any, Protocol, runtime_checkable
 from tasking.events.errors import EventError, dumps
 from tasking.events.event import Criticality, Event, check_event_type, check_tag
 from tasking.events.tags import TagRegistry
+from tasking.jsonfile import read_json
 
 __all__ = [
     "Conflict",
@@ -563,12 +563,7 @@ class PolicySet:
 def load_policies(path: str | Path) -> PolicySet:
     """Read a POLICIES file; errors name the file and the field."""
     p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise EventError(str(p), f"cannot be read ({exc.strerror or exc})") from None
-    except json.JSONDecodeError as exc:
-        raise EventError(str(p), f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    data = read_json(p, EventError)
     try:
         return PolicySet.from_dict(data, "policies")
     except EventError as exc:

@@ -23,7 +23,6 @@ File format (also the ``tags`` section of a rules file)::
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Iterable, Mapping
 from collections.abc import Sequence as Seq
 from dataclasses import dataclass
@@ -33,6 +32,7 @@ from typing import Any
 
 from tasking.events.errors import EventError, check_bool, dumps
 from tasking.events.event import check_event_type, check_tag
+from tasking.jsonfile import read_json
 
 __all__ = ["TagConfig", "TagRegistry", "prefix_tags"]
 
@@ -265,12 +265,7 @@ class TagRegistry:
     def load(cls, path: str | Path) -> TagRegistry:
         """Read a file written by :meth:`save` (or a ``tags`` section)."""
         p = Path(path)
-        try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise EventError(str(p), f"cannot be read ({exc.strerror or exc})") from None
-        except json.JSONDecodeError as exc:
-            raise EventError(str(p), f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+        data = read_json(p, EventError)
         try:
             return cls(TagConfig.from_dict(data))
         except EventError as exc:

@@ -27,6 +27,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from tasking.jsonfile import read_json
 from tasking.queries.errors import QueryError
 from tasking.queries.modes import Mode
 from tasking.queries.query import (
@@ -452,12 +453,7 @@ class DecisionLog:
     def load(cls, path: str | Path) -> DecisionLog:
         """Read a file written by :meth:`save`."""
         p = Path(path)
-        try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise QueryError(str(p), f"cannot be read ({exc.strerror or exc})") from None
-        except json.JSONDecodeError as exc:
-            raise QueryError(str(p), f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+        data = read_json(p, QueryError)
         try:
             return cls.from_dict(data)
         except QueryError as exc:
