@@ -36,6 +36,7 @@ __all__ = [
     "Plan",
     "Status",
     "evaluate",
+    "plan_from_routes",
     "validate",
 ]
 
@@ -331,3 +332,60 @@ def validate(instance: Instance, plan: Plan, *, rel_tol: float = 1e-6, abs_tol: 
         if not close(a, b):
             out.append(f"{name}: reported {a:.6g}, recomputed {b:.6g}")
     return out
+
+
+def plan_from_routes(
+    instance: Instance,
+    routes: Mapping[str, Sequence[str]],
+    horizon: int | None = None,
+    *,
+    status: Status = Status.FEASIBLE,
+    backend: str = "",
+    formulation: str = "",
+    solve_seconds: float = 0.0,
+    bound: float = math.nan,
+    message: str = "",
+) -> Plan:
+    """A :class:`Plan` whose figures are all recomputed from ``routes``.
+
+    For planners that produce routes rather than a model solution
+    (heuristics, peer solvers): the objective is the library's, so their
+    plans compare one to one with the MILP's.  Robots missing from
+    ``routes`` get an empty route; the routes are not checked here (pass
+    the result to :func:`validate`).
+
+    Parameters
+    ----------
+    instance : Instance
+        The problem.
+    routes : mapping robot id -> sequence of task ids
+        Execution order per robot.
+    horizon : int, optional
+        Most tasks per robot; default ``instance.horizon``.
+    status, backend, formulation, solve_seconds, bound, message
+        Reported as given; the gap is derived from ``bound``.
+    """
+    p = instance.horizon if horizon is None else horizon
+    full = {r.id: tuple(routes.get(r.id, ())) for r in instance.robots}
+    ev = evaluate(instance, full, p)
+    gap = math.nan
+    if math.isfinite(bound) and math.isfinite(ev.objective):
+        gap = abs(ev.objective - bound) / max(1e-9, abs(ev.objective))
+    return Plan(
+        status=status,
+        routes=full,
+        completion_times=ev.completion_times,
+        idle=ev.idle,
+        lateness=ev.lateness,
+        estimated_lateness=ev.estimated_lateness,
+        travel_cost=ev.travel_cost,
+        revenue=ev.revenue,
+        objective=ev.objective,
+        bound=bound,
+        gap=gap,
+        horizon=p,
+        formulation=formulation,
+        backend=backend,
+        solve_seconds=solve_seconds,
+        message=message,
+    )
