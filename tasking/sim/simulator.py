@@ -108,7 +108,8 @@ class Metrics:
     tasks_done : int
         Completed tasks (explorations and supplies).
     victims_found, victims_supplied : int
-        Victims revealed, and victim tasks completed.
+        Victims revealed, and victims supplied (a victim task completed
+        within ``delta_v`` of the victim's true position).
     coverage : float
         Fraction of free (non-wall) cells seen within a robot's sensor radius
         along its travelled path while its sensor worked.
@@ -162,6 +163,7 @@ class _Robot:
         self.configuration = START
         self.distance = 0.0
         self.moving_time = 0.0
+        self.trace: list[tuple[float, float]] = [(float(xy[0]), float(xy[1]))]
 
     def stuck(self, now: float) -> bool:
         return self.stuck_until > now + _EPS
@@ -238,11 +240,20 @@ class Simulator:
         for r in world.robots:
             self._robots[r.id] = _Robot(r, ArenaRobot(r.id, r.robot_type, r.start).start_xy(self.arena))
         self.tasks: dict[str, Task] = {t.id: t for t in world.tasks}
-        self._hidden: dict[str, HiddenVictim] = {v.task: v for v in world.victims}
+        self._hidden: dict[str, HiddenVictim] = {v.task: v for v in world.victims if v.task is not None}
         self._place_random_victims()
-        self.hidden_victims: tuple[HiddenVictim, ...] = tuple(self._hidden.values())
+        self._free_victims: list[HiddenVictim] = [v for v in world.victims if v.task is None]
+        self.hidden_victims: tuple[HiddenVictim, ...] = (*self._hidden.values(), *self._free_victims)
+        self._noise = np.random.default_rng([seed, 1])  # victim position errors; placement keeps its stream
         self.done: dict[str, float] = {}
-        self.victims_found: dict[str, str] = {}  # victim task id -> explore task id
+        self.deleted: set[str] = set()
+        self.victims_found: dict[str, str] = {}  # victim task id -> explore task id ("" when seen)
+        self.victim_truth: dict[str, tuple[float, float]] = {
+            t.id: (float(t.location[0]), float(t.location[1]))
+            for t in world.tasks
+            if t.type == "victim" and t.location is not None
+        }
+        self.supplied: set[str] = set()
         faults = list(faults)
         for k, f in enumerate(faults):
             if not isinstance(f, SensorFailure | RobotStuck | RobotLost):
@@ -317,11 +328,86 @@ class Simulator:
         )
         rob.route = route
         if not keep:
+            if rob.phase == "moving":
+                rob.trace.append((float(rob.pos[0]), float(rob.pos[1])))
             rob.phase = "idle"
             rob.legs = []
             rob.leg_t = 0.0
             rob.leg_from = rob.pos.copy()
         self._process_robots()
+
+    def add_task(self, task: Task) -> None:
+        """Add a task (a supervisor's AddTask); robots do it once a route lists it.
+
+        Raises
+        ------
+        SimError
+            If the id is taken, the type is not simulated or the location is
+            missing or outside the arena.
+        """
+        if not isinstance(task, Task):
+            raise SimError("task", f"must be a Task, got {type(task).__name__}")
+        if task.id in self.tasks:
+            raise SimError("task.id", f"task {task.id!r} exists already")
+        World(self.arena, (), (task,))  # validates type and location
+        self.tasks[task.id] = task
+        if task.type == "victim" and task.location is not None:
+            self.victim_truth[task.id] = (float(task.location[0]), float(task.location[1]))
+
+    def modify_task(self, task_id: str, **values: Any) -> Task:
+        """Change fields of a known, unfinished task (a supervisor's ModifyTask); the new task.
+
+        A victim task moved by the supervisor keeps its true position, so a
+        correction helps only if it moves the task close enough to it.
+        """
+        if task_id not in self.tasks or task_id in self.done:
+            raise SimError("task", f"no open task {task_id!r}")
+        try:
+            task = replace(self.tasks[task_id], **values)
+        except TypeError as exc:
+            raise SimError("set", str(exc)) from None
+        World(self.arena, (), (task,))
+        self.tasks[task_id] = task
+        return task
+
+    def delete_task(self, task_id: str) -> None:
+        """Withdraw an unfinished task (a supervisor's DeleteTask); routes skip it from now on."""
+        if task_id not in self.tasks or task_id in self.done:
+            raise SimError("task", f"no open task {task_id!r}")
+        del self.tasks[task_id]
+        self.deleted.add(task_id)
+        for rob in self._robots.values():
+            if rob.route and rob.route[0] == task_id:
+                rob.route.pop(0)
+                rob.phase, rob.legs, rob.leg_t = "idle", [], 0.0
+                rob.leg_from = rob.pos.copy()
+            elif task_id in rob.route:
+                rob.route.remove(task_id)
+        self._process_robots()
+
+    def busy_until(self, robot_id: str) -> float:
+        """When ``robot_id`` finishes the task it is serving or waiting at (now if neither)."""
+        rob = self._robot(robot_id)
+        if rob.phase not in ("serving", "waiting") or not rob.route:
+            return self.time
+        t_min = self.tasks[rob.route[0]].t_min
+        if rob.phase == "waiting":
+            return max(self.time, rob.wait_until)
+        return max(self.time + max(0.0, rob.serve_left), t_min)
+
+    def seen_cells(self) -> NDArray[np.bool_]:
+        """Per cell (row-major, as ``arena.grid.ravel()``), whether a working sensor has seen it."""
+        return self._seen.copy()
+
+    def traces(self) -> dict[str, FloatArray]:
+        """Per robot, the polyline (k, 2) it has driven so far, ending at its position."""
+        out = {}
+        for rid, rob in self._robots.items():
+            pts = [*rob.trace]
+            if np.linalg.norm(rob.pos - np.asarray(pts[-1])) > _EPS:
+                pts.append((float(rob.pos[0]), float(rob.pos[1])))
+            out[rid] = np.asarray(pts, dtype=np.float64)
+        return out
 
     def next_event_time(self) -> float:
         """The time of the next scheduled change (arrival, completion, fault, periodic report)."""
@@ -442,7 +528,7 @@ class Simulator:
 
     def metrics(self) -> Metrics:
         """The mission metrics so far."""
-        supplied = sum(1 for tid in self.done if self.tasks[tid].type == "victim")
+        supplied = len(self.supplied)
         free = int(self._free.sum())
         return Metrics(
             time=self.time,
@@ -482,6 +568,17 @@ class Simulator:
         s = np.clip(rel @ ab / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(rel))
         d = np.linalg.norm(rel - s[:, None] * ab[None, :], axis=1)
         self._seen |= d <= rob.spec.sensor_radius
+        if self._free_victims:
+            pts = np.array([v.location for v in self._free_victims], dtype=np.float64)
+            relv = pts - a
+            sv = np.clip(relv @ ab / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(pts))
+            dv = np.linalg.norm(relv - sv[:, None] * ab[None, :], axis=1)
+            seen = dv <= rob.spec.sensor_radius
+            for k in np.flatnonzero(seen):
+                v = self._free_victims[int(k)]
+                assert v.location is not None
+                self._reveal(rob, v.location, "")
+            self._free_victims = [v for v, hit in zip(self._free_victims, seen, strict=True) if not hit]
 
     def _move_all(self, dt: float) -> None:
         if dt <= 0:
@@ -557,6 +654,7 @@ class Simulator:
                 if dur - rob.leg_t > _EPS:
                     return
                 rob.pos = target.copy()
+                rob.trace.append((float(target[0]), float(target[1])))
                 rob.legs.pop(0)
                 rob.leg_from = rob.pos.copy()
                 rob.leg_t = 0.0
@@ -670,28 +768,65 @@ class Simulator:
         task = self.tasks[tid]
         self.done[tid] = self.time
         rob.configuration = tid
-        self._emit("task.done", rob, location=task.location, params={"task": tid, "task_type": task.type})
+        params: dict[str, Any] = {"task": tid, "task_type": task.type}
+        if task.type == "victim":
+            truth = self.victim_truth.get(tid)
+            reach = max(self.config.delta_v, self.arena.cell_size * math.sqrt(0.5)) + 1e-6
+            ok = truth is None or float(np.linalg.norm(rob.pos - np.asarray(truth))) <= reach
+            params["supplied"] = ok
+            if ok:
+                self.supplied.add(tid)
+        self._emit("task.done", rob, location=task.location, params=params)
+        if task.type == "victim" and not params["supplied"]:
+            self._emit(
+                "victim.missed",
+                rob,
+                criticality=Criticality.WARNING,
+                location=task.location,
+                params={"task": tid},
+            )
         hidden = self._hidden.get(tid)
         if task.type == "explore" and hidden is not None and rob.sensor_ok:
             del self._hidden[tid]
             loc = hidden.location if hidden.location is not None else task.location[:2]  # type: ignore[index]
-            vid = self._victim_id(tid)
-            t_min = self.time + self.config.revisit_interval
-            self.tasks[vid] = Task(
-                id=vid,
-                type="victim",
-                t_min=t_min,
-                location=(float(loc[0]), float(loc[1])),
-                service_time=self.config.victim_service_time,
-            )
-            self.victims_found[vid] = tid
-            self._emit(
-                "victim.found",
-                rob,
-                criticality=Criticality.WARNING,
-                location=(float(loc[0]), float(loc[1])),
-                params={"task": vid, "explored": tid, "t_min": t_min},
-            )
+            self._reveal(rob, (float(loc[0]), float(loc[1])), tid)
+
+    def _reported(self, truth: tuple[float, float]) -> tuple[float, float]:
+        """The modelled position of a victim at ``truth``: with the configured error, on a free cell."""
+        sigma = self.config.victim_position_error
+        if sigma <= 0:
+            return truth
+        xy = np.asarray(truth) + self._noise.normal(0.0, sigma, 2)
+        lo = np.asarray(self.arena.origin, dtype=np.float64) + 1e-6
+        hi = lo + np.array([self.arena.grid.shape[1], self.arena.grid.shape[0]]) * self.arena.cell_size - 2e-6
+        xy = np.clip(xy, lo, hi)
+        cell = int(self.arena.cells_of([xy])[0])
+        if not self._free[cell]:  # a modelled position inside a wall: the nearest free cell centre
+            free = np.flatnonzero(self._free)
+            cell = int(free[np.argmin(np.linalg.norm(self._centres[free] - xy, axis=1))])
+            xy = self._centres[cell]
+        return (float(xy[0]), float(xy[1]))
+
+    def _reveal(self, rob: _Robot, truth: tuple[float, float], explored: str) -> None:
+        vid = self._victim_id(explored or "seen")
+        loc = self._reported(truth)
+        t_min = self.time + self.config.revisit_interval
+        self.tasks[vid] = Task(
+            id=vid,
+            type="victim",
+            t_min=t_min,
+            location=loc,
+            service_time=self.config.victim_service_time,
+        )
+        self.victims_found[vid] = explored
+        self.victim_truth[vid] = truth
+        self._emit(
+            "victim.found",
+            rob,
+            criticality=Criticality.WARNING,
+            location=loc,
+            params={"task": vid, "explored": explored, "t_min": t_min},
+        )
 
     def _victim_id(self, explore_id: str) -> str:
         vid, k = f"victim-{explore_id}", 1

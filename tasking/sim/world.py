@@ -78,27 +78,36 @@ class SimRobot:
 
 @dataclass(frozen=True)
 class HiddenVictim:
-    """A victim hidden at an exploration task, revealed when that task is explored with a working sensor.
+    """A victim hidden in the arena.
+
+    Tied to an exploration task (``task`` given), it is revealed when that
+    task is explored with a working sensor.  Free-standing (``task`` None,
+    ``location`` required), it is revealed as soon as a robot with a working
+    sensor passes within its sensor radius, as a camera would see it.
 
     Parameters
     ----------
-    task : str
+    task : str, optional
         Id of the ``explore`` task whose exploration reveals the victim.
     location : (float, float), optional
         Where the victim lies; default the exploration task's location.
     """
 
-    task: str
+    task: str | None = None
     location: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.task, str) or not self.task.strip():
-            raise SimError("victim.task", f"must be a non-empty string, got {self.task!r}")
-        if self.location is not None:
-            if isinstance(self.location, str) or len(self.location) != 2:
-                raise SimError(f"victim {self.task}.location", "must be a point x y")
-            xy = tuple(_number(v, f"victim {self.task}.location", low=-math.inf) for v in self.location)
-            object.__setattr__(self, "location", (xy[0], xy[1]))
+        if self.task is not None and (not isinstance(self.task, str) or not self.task.strip()):
+            raise SimError("victim.task", f"must be a non-empty string or null, got {self.task!r}")
+        name = f"victim {self.task}" if self.task is not None else "victim"
+        if self.location is None:
+            if self.task is None:
+                raise SimError("victim.location", "is required for a victim not tied to a task")
+            return
+        if isinstance(self.location, str) or len(self.location) != 2:
+            raise SimError(f"{name}.location", "must be a point x y")
+        xy = tuple(_number(v, f"{name}.location", low=-math.inf) for v in self.location)
+        object.__setattr__(self, "location", (xy[0], xy[1]))
 
 
 @dataclass(frozen=True)
@@ -123,6 +132,10 @@ class SimConfig:
     delta_l, delta_v : float
         Exploration and victim-supply tolerance radii (m), as in
         :func:`tasking.arena.arena_matrices`.
+    victim_position_error : float
+        Standard deviation (m) of the error in a found victim's modelled
+        position (Figure 7.5); the victim task is placed there and a supply
+        only succeeds within ``delta_v`` of the true position.
     """
 
     revisit_interval: float = 60.0
@@ -133,9 +146,10 @@ class SimConfig:
     battery_warning: float = 0.2
     delta_l: float = DELTA_L
     delta_v: float = DELTA_V
+    victim_position_error: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("revisit_interval", "victim_service_time"):
+        for name in ("revisit_interval", "victim_service_time", "victim_position_error"):
             object.__setattr__(self, name, _number(getattr(self, name), name))
         for name in ("sign_of_life_period", "battery_period", "delta_l", "delta_v"):
             object.__setattr__(self, name, _number(getattr(self, name), name, strict=True))
@@ -163,7 +177,7 @@ class World:
         Tasks of type ``explore`` or ``victim`` with a location inside the
         arena (stored as a tuple); ids unique.
     victims : sequence of HiddenVictim
-        Victims hidden at explore tasks, at most one per task.
+        Victims hidden at explore tasks (at most one per task) or free-standing.
     """
 
     arena: Arena
@@ -211,11 +225,12 @@ class World:
         for k, v in enumerate(victims):
             if not isinstance(v, HiddenVictim):
                 raise SimError(f"victims[{k}]", f"must be a HiddenVictim, got {type(v).__name__}")
-            if v.task not in by_id or by_id[v.task].type != "explore":
-                raise SimError(f"victims[{k}].task", f"{v.task!r} is no explore task")
-            if v.task in seen:
-                raise SimError(f"victims[{k}].task", f"a victim is already hidden at {v.task!r}")
-            seen.add(v.task)
+            if v.task is not None:
+                if v.task not in by_id or by_id[v.task].type != "explore":
+                    raise SimError(f"victims[{k}].task", f"{v.task!r} is no explore task")
+                if v.task in seen:
+                    raise SimError(f"victims[{k}].task", f"a victim is already hidden at {v.task!r}")
+                seen.add(v.task)
             if v.location is not None:
                 try:
                     self.arena.cells_of([v.location])
