@@ -174,11 +174,12 @@ def _parser() -> _Parser:
     )
     mi.add_argument("--commands", type=Path, default=None, metavar="FILE")
     _add_solver_args(mi)
-    from tasking import assign_cli
+    from tasking import assign_cli, sim_cli
     from tasking.events import cli as events_cli
 
     assign_cli.add_parser(sub)
     events_cli.add_parser(sub)
+    sim_cli.add_parser(sub)
     return parser
 
 
@@ -391,6 +392,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from tasking import assign_cli
 
             return assign_cli.run(args)
+        if args.command == "sim":
+            from tasking import sim_cli
+
+            return sim_cli.run(args)
         handler = {"solve": _cmd_solve, "stats": _cmd_stats, "mission": _cmd_mission}[args.command]
         return handler(args)
     except _InputError as exc:

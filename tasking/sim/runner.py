@@ -328,6 +328,20 @@ class _Mission:
             name=f"{inst.name}@{self.sim.time:g}",
         )
 
+    def _log_for(self, inst: Instance) -> CommandLog:
+        """The log restricted to task types that exist now (a type may have no open task yet or any more)."""
+        types = {t.type for t in inst.tasks}
+        out = []
+        for c in self.log.commands:
+            tps = getattr(c, "task_types", None)
+            if tps is not None and not set(tps) <= types:
+                kept = tuple(tp for tp in tps if tp in types)
+                if not kept and getattr(c, "tasks", None) is None:
+                    continue  # about no open task at all
+                c = replace(c, task_types=kept or None)  # type: ignore[call-arg]
+            out.append(c)
+        return CommandLog(tuple(out))
+
     def _done(self, keep: Mapping[str, tuple[str, float]]) -> set[str]:
         return {*self.sim.done, *self.sim.deleted, *(t for t, _ in keep.values())}
 
@@ -365,7 +379,7 @@ class _Mission:
         for i, r in enumerate(inst.robots):
             if r.id in keep:
                 C[i, :] = np.inf  # busy until its task is done
-        pipe = instant_pipeline(inst, self.log, done=done, costs=C)
+        pipe = instant_pipeline(inst, self._log_for(inst), done=done, costs=C)
         assignment = self.allocator.allocate(pipe.modified.costs)
         rids = [r.id for r in inst.robots]
         tids = [t.id for t in inst.tasks]
@@ -386,7 +400,7 @@ class _Mission:
         assert self.planner is not None
         if inst.m == 0:
             return {}, "optimal", 0.0, (), ()
-        plan = self.planner.solve(inst, self.horizon, self.log, done=done)
+        plan = self.planner.solve(inst, self.horizon, self._log_for(inst), done=done)
         problems = tuple(validate(inst, plan)) if plan.status.has_plan else ()
         routes = {r: tuple(t) for r, t in plan.routes.items()}
         return routes, plan.status.value, float(plan.objective), problems, tuple(plan.refused)
@@ -530,7 +544,13 @@ def run_sim(
         if sim.time >= until - _EPS:
             break
         if not sim.busy():
-            pending = min([*(s.next_time() for s in ms.supervisors), *ms.stuck_until.values(), math.inf])
+            # robots that hold work but say nothing: wait until the watchdog can tell whether they are lost
+            silent = [
+                ms.last_life[r.id] + ms.lost_after + 1e-6 for r in st.robots if r.route and r.id not in ms.lost
+            ]
+            pending = min(
+                [*(s.next_time() for s in ms.supervisors), *ms.stuck_until.values(), *silent, math.inf]
+            )
             if not st.remaining and math.isinf(pending):
                 finished = "complete"
                 break

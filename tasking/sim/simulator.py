@@ -367,7 +367,16 @@ class Simulator:
         except TypeError as exc:
             raise SimError("set", str(exc)) from None
         World(self.arena, (), (task,))
+        moved = task.location != self.tasks[task_id].location
         self.tasks[task_id] = task
+        if moved:  # a robot heading for or working at the old place starts over towards the new one
+            for rob in self._robots.values():
+                if rob.route and rob.route[0] == task_id and rob.phase != "idle":
+                    if rob.phase == "moving":
+                        rob.trace.append((float(rob.pos[0]), float(rob.pos[1])))
+                    rob.phase, rob.legs, rob.leg_t = "idle", [], 0.0
+                    rob.leg_from = rob.pos.copy()
+            self._process_robots()
         return task
 
     def delete_task(self, task_id: str) -> None:
