@@ -132,7 +132,7 @@ equalities, not bounds), so any incumbent's objective is its plan's.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -140,9 +140,17 @@ from numpy.typing import ArrayLike, NDArray
 
 from formulations.base import Routes
 from formulations.model import Block, ProblemArrays
-from formulations.requirements import AssignReq, ExcludeReq, ForbidReq, GroupReq, Requirement
+from formulations.requirements import (
+    AssignReq,
+    ExcludeReq,
+    ForbidReq,
+    GroupReq,
+    Requirement,
+    dominant_tasks,
+    touched_tasks,
+)
 
-__all__ = ["DEFAULT_SCALE", "CircuitFormulation", "CircuitModel", "route_objective"]
+__all__ = ["DEFAULT_SCALE", "CircuitFormulation", "CircuitModel", "heuristic_routes", "route_objective"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -580,6 +588,9 @@ class CircuitFormulation:
     positions : bool, optional
         Add the slot positions ``pos`` even without a command that needs
         them (``None``, the default: only when needed).
+    dominance : bool
+        Fix ``v[b] = 1`` for tasks some optimal plan schedules
+        (:func:`formulations.requirements.dominant_tasks`).
 
     Attributes
     ----------
@@ -589,11 +600,14 @@ class CircuitFormulation:
 
     name = "circuit"
 
-    def __init__(self, *, scale: int = DEFAULT_SCALE, positions: bool | None = None) -> None:
+    def __init__(
+        self, *, scale: int = DEFAULT_SCALE, positions: bool | None = None, dominance: bool = True
+    ) -> None:
         if int(scale) < 1:
             raise ValueError(f"scale must be a positive integer, got {scale!r}")
         self.scale = int(scale)
         self.positions = positions
+        self.dominance = dominance
 
     def build(self, data: ProblemArrays, requirements: Sequence[Requirement] = ()) -> CircuitModel:
         """Build the circuit model for ``data`` with supervisor ``requirements``.
@@ -728,7 +742,14 @@ class CircuitFormulation:
             aux_vars=aux,
             exact=exact,
         )
-        return self.extend(data, _with_objective_scale(model), requirements)
+        out = self.extend(data, _with_objective_scale(model), requirements)
+        if self.dominance:
+            fix = dominant_tasks(data, requirements, can) & can.any(axis=0)
+            v = out.col_block("v")
+            lo = out.x_lo.copy()
+            lo[v.start : v.stop] = np.maximum(lo[v.start : v.stop], fix)
+            out = replace(out, x_lo=lo)
+        return out
 
     def extend(
         self, data: ProblemArrays, model: CircuitModel, requirements: Sequence[Requirement]
@@ -745,6 +766,11 @@ class CircuitFormulation:
         if not requirements:
             return model
         n, m, p, s = data.n, data.m, data.horizon, model.scale
+        # new commands may undo the dominance of tasks fixed as scheduled (requirements.dominant_tasks)
+        v_blk = model.col_block("v")
+        lo_v = model.x_lo.copy()
+        lo_v[v_blk.start : v_blk.stop][touched_tasks(requirements, m)] = 0
+        model = replace(model, x_lo=lo_v)
         lay = _Layout(size=model.num_x)
         rows = _Rows(first=model.num_rows)
         y0 = model.col_block("y").start
@@ -1011,3 +1037,194 @@ def _structure(
             add("(L2)", (nl,), ("late_task",), 4 * nl)
             add("(L)", (nl,), ("late_task",), 2 * nl)
     return blocks, nnz, aux
+
+
+# ---------------------------------------------------------------------- heuristic
+
+
+class _RouteSearch:
+    """Local search over routes for solution hints (:func:`heuristic_routes`).
+
+    The moves respect the model's variable domains (possible moves, reachable
+    tasks, arcs and visits fixed to zero or one by hard commands), the cap
+    ``p`` and hard deadlines; tasks whose ``v`` is fixed to 1 are pursued
+    with a large penalty until they are scheduled.  The objective is the
+    library objective (:func:`route_objective`), evaluated route by route.
+    """
+
+    def __init__(self, model: CircuitModel) -> None:
+        d = model.data
+        n, m = d.n, d.m
+        self.n, self.m, self.p = n, m, d.horizon
+        ok = np.zeros((n, m + 1, m), dtype=bool)
+        a0 = model.arc_start
+        live = model.x_hi[a0 : a0 + model.arc_robot.size] >= 1
+        into = live & (model.arc_head > 0)
+        ok[model.arc_robot[into], model.arc_tail[into], model.arc_head[into] - 1] = True
+        y = model.col_block("y")
+        ok &= (model.x_hi[y.start : y.stop].reshape(n, m) >= 1)[:, None, :]
+        v = model.col_block("v")
+        self.must = [j for j in range(m) if model.x_lo[v.start + j] >= 1]
+        self.K = np.where(ok, d.K, np.inf).tolist()
+        self.E = np.where(d.possible, d.E, 0.0).tolist()
+        self.poss = d.possible
+        self.Ea = np.where(d.possible, d.E, np.inf)
+        self.t_now = float(d.t_now)
+        self.t_min = d.t_min.tolist()
+        self.t_max = d.t_max.tolist()
+        self.hard = (d.hard_deadline & np.isfinite(d.t_max)).tolist()
+        self.rev = d.revenue.tolist()
+        self.ai, self.al = float(d.alpha_idle), float(d.alpha_late)
+        self.late = np.flatnonzero(np.isfinite(d.t_max)).tolist() if self.al != 0.0 else []
+        finite = d.K[d.possible]
+        self.big = 1e3 * (1.0 + float(np.abs(finite).sum()) + float(np.abs(d.revenue).sum()))
+
+    def route(self, i: int, route: Sequence[int]) -> tuple[float, int, float]:
+        """``(cost, end row, end time)`` of robot ``i``'s route; cost ``inf`` if not allowed."""
+        K, E, t_min, t_max = self.K[i], self.E[i], self.t_min, self.t_max
+        row, t, c = 0, self.t_now, 0.0
+        for j in route:
+            k = K[row][j]
+            if k == math.inf:
+                return math.inf, row, t
+            arr = t + E[row][j]
+            done = arr if arr >= t_min[j] else t_min[j]
+            late = done - t_max[j]
+            c += k + self.ai * (done - arr) - self.rev[j]
+            if late > 0.0:
+                if self.hard[j] and late > 1e-9:
+                    return math.inf, row, t
+                c += self.al * late
+            row, t = j + 1, done
+        return c, row, t
+
+    def extra(self, info: list[tuple[float, int, float]], scheduled: set[int]) -> float:
+        """Estimated lateness of unscheduled tasks plus the penalty of missing fixed ones."""
+        out = self.big * sum(1 for j in self.must if j not in scheduled)
+        todo = [j for j in self.late if j not in scheduled]
+        if todo:
+            rows = np.array([r for _, r, _ in info])
+            ends = np.array([t for _, _, t in info])
+            ii = np.arange(self.n)
+            for j in todo:
+                arr = ends + self.Ea[ii, rows, j]
+                soonest = float(arr.min())
+                if soonest < math.inf:
+                    out += self.al * max(0.0, soonest - self.t_max[j])
+        return out
+
+    def total(self, routes: list[list[int]]) -> tuple[float, list[tuple[float, int, float]]]:
+        info = [self.route(i, r) for i, r in enumerate(routes)]
+        sched = {j for r in routes for j in r}
+        return sum(c for c, _, _ in info) + self.extra(info, sched), info
+
+    def descend(self, routes: list[list[int]]) -> tuple[list[list[int]], float]:
+        """First-improvement descent over insert, drop, relocate, swap and segment reversal.
+
+        A move changes one or two routes; only those are re-evaluated.
+        """
+        best, info = self.total(routes)
+        timed = bool(self.late) or bool(self.must)
+        improved = True
+        while improved:
+            improved = False
+            base = sum(c for c, _, _ in info)
+            for change in self._moves(routes):
+                val = base
+                new = {}
+                for i, r in change.items():
+                    new[i] = self.route(i, r)
+                    val += new[i][0] - info[i][0]
+                if val == math.inf:
+                    continue
+                if timed:
+                    inf2 = [new.get(i, info[i]) for i in range(self.n)]
+                    cand = [change.get(i, routes[i]) for i in range(self.n)]
+                    val += self.extra(inf2, {j for r in cand for j in r})
+                if val < best - 1e-9:
+                    for i, r in change.items():
+                        routes[i] = r
+                        info[i] = new[i]
+                    best = val
+                    improved = True
+                    break
+        return routes, best
+
+    def _moves(self, routes: list[list[int]]) -> Iterator[dict[int, list[int]]]:
+        n, p = self.n, self.p
+        sched = {j for r in routes for j in r}
+        free = [j for j in range(self.m) if j not in sched]
+        for j in free:  # insert an unscheduled task
+            for i in range(n):
+                r = routes[i]
+                if len(r) < p:
+                    for k in range(len(r) + 1):
+                        yield {i: r[:k] + [j] + r[k:]}
+        for i in range(n):  # drop, relocate
+            r = routes[i]
+            for k in range(len(r)):
+                j = r[k]
+                rest = r[:k] + r[k + 1 :]
+                yield {i: rest}
+                for k2 in range(len(rest) + 1):
+                    if k2 != k:
+                        yield {i: rest[:k2] + [j] + rest[k2:]}
+                for i2 in range(n):
+                    r2 = routes[i2]
+                    if i2 != i and len(r2) < p:
+                        for k2 in range(len(r2) + 1):
+                            yield {i: rest, i2: r2[:k2] + [j] + r2[k2:]}
+        for i in range(n):  # swap two scheduled tasks, or a scheduled one with an unscheduled one
+            r = routes[i]
+            for k in range(len(r)):
+                for k2 in range(k + 1, len(r)):
+                    out = list(r)
+                    out[k], out[k2] = out[k2], out[k]
+                    yield {i: out}
+                for i2 in range(i + 1, n):
+                    r2 = routes[i2]
+                    for k2 in range(len(r2)):
+                        yield {i: r[:k] + [r2[k2]] + r[k + 1 :], i2: r2[:k2] + [r[k]] + r2[k2 + 1 :]}
+                for j in free:
+                    yield {i: r[:k] + [j] + r[k + 1 :]}
+        for i in range(n):  # reverse a segment of one route
+            r = routes[i]
+            for a in range(len(r)):
+                for b in range(a + 2, len(r) + 1):
+                    yield {i: r[:a] + r[a:b][::-1] + r[b:]}
+
+
+def heuristic_routes(model: CircuitModel, *, seed: int = 0, kicks: int = 20) -> Routes:
+    """A good plan for ``model`` by iterated local search, for solution hints.
+
+    Parameters
+    ----------
+    model : CircuitModel
+        The model; its variable domains (commands fixed as bounds) are respected.
+    seed : int
+        Seed of the perturbations (the result is deterministic).
+    kicks : int
+        Perturbation rounds after the first descent.
+
+    Returns
+    -------
+    list of list of int
+        Routes per robot (possibly violating commands the search does not model,
+        such as groups or slot limits; a hint need not be feasible).
+    """
+    search = _RouteSearch(model)
+    routes, best = search.descend([[] for _ in range(search.n)])
+    rng = np.random.default_rng(seed)
+    for _ in range(kicks):
+        trial = [list(r) for r in routes]
+        sched = [(i, k) for i, r in enumerate(trial) for k in range(len(r))]
+        if not sched:
+            break
+        picks = rng.choice(len(sched), size=min(len(sched), 3), replace=False)
+        for q in sorted(picks.tolist(), key=lambda q: -sched[q][1]):
+            i, k = sched[q]
+            del trial[i][k]
+        trial, val = search.descend(trial)
+        if val < best - 1e-9:
+            routes, best = trial, val
+    return routes

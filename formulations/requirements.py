@@ -27,7 +27,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from formulations.model import MilpModel, ModelBuilder
+from formulations.model import MilpModel, ModelBuilder, ProblemArrays
 
 __all__ = [
     "AssignReq",
@@ -37,6 +37,8 @@ __all__ = [
     "Requirement",
     "RequirementIndex",
     "apply_requirements",
+    "dominant_tasks",
+    "touched_tasks",
 ]
 
 IntArray = NDArray[np.int64]
@@ -185,3 +187,86 @@ def apply_requirements(
         else:  # pragma: no cover - guarded by the type
             raise TypeError(f"unknown requirement {type(req).__name__}")
     return mb.build()
+
+
+def touched_tasks(requirements: Sequence[Requirement], m: int) -> NDArray[np.bool_]:
+    """Tasks whose dominance (:func:`dominant_tasks`) ``requirements`` can undo.
+
+    Forbidden visits, excluded moves into a task and command deadlines on a
+    task; other requirements never make appending a task at a route's end
+    worse.
+    """
+    out = np.zeros(m, dtype=bool)
+    for req in requirements:
+        if isinstance(req, ForbidReq):
+            out[np.asarray(req.tasks, dtype=np.int64)] = True
+        elif isinstance(req, ExcludeReq):
+            out[np.asarray(req.b, dtype=np.int64)] = True
+        elif isinstance(req, AssignReq) and req.deadline is not None:
+            out[req.task] = True
+    return out
+
+
+def dominant_tasks(
+    data: ProblemArrays,
+    requirements: Sequence[Requirement] = (),
+    reach: NDArray[np.bool_] | None = None,
+) -> NDArray[np.bool_]:
+    r"""Tasks that some optimal plan schedules, so ``v_b = 1`` may be fixed.
+
+    Task ``b`` is dominant when no lateness is estimated anywhere (no task
+    with a finite ``t_max`` is charged, so a route's end matters to no other
+    task), ``b`` has no hard deadline and no command deadline, and at least
+    :math:`\lceil m / p \rceil` robots are *able* to append it: no command
+    forbids ``b`` to them or excludes a move into ``b``, and from every
+    configuration a route of theirs can end in (the start, or after a task
+    they can reach) the move to ``b`` is possible and costs, with the longest
+    possible wait for ``t_min``, at most its revenue.
+
+    Proof: take any feasible plan that leaves ``b`` out.  If an able robot
+    has fewer than ``p`` tasks, appending ``b`` to its route keeps every
+    constraint (its cap, every command: counts only grow, no other task's
+    time changes) and does not raise the objective.  Otherwise the able
+    robots carry at least ``m`` tasks between them, which leaves no room for
+    ``b`` being unscheduled.  Repeating for every dominant task gives a plan
+    at least as good that schedules them all, so fixing them keeps an
+    optimum (and feasibility).
+
+    Parameters
+    ----------
+    data : ProblemArrays
+        The problem.
+    requirements : sequence of Requirement
+        Hard or relaxed supervisor requirements (both count).
+    reach : ndarray of bool, shape (n, m), optional
+        Tasks each robot can reach within ``p`` moves (default: all), which
+        limits the configurations a route can end in.
+
+    Returns
+    -------
+    ndarray of bool, shape (m,)
+        The dominant tasks.
+    """
+    n, m, p = data.n, data.m, data.horizon
+    if m == 0 or (data.alpha_late > 0 and bool(np.isfinite(data.t_max).any())):
+        return np.zeros(m, dtype=bool)
+    skip = data.hard_deadline & np.isfinite(data.t_max)
+    blocked = np.zeros((n, m), dtype=bool)
+    for req in requirements:
+        if isinstance(req, ForbidReq):
+            blocked[np.asarray(req.robots, dtype=np.int64), np.asarray(req.tasks, dtype=np.int64)] = True
+        elif isinstance(req, ExcludeReq):
+            blocked[np.asarray(req.robots, dtype=np.int64), np.asarray(req.b, dtype=np.int64)] = True
+    skip |= touched_tasks([r for r in requirements if isinstance(r, AssignReq)], m)
+    ends = np.ones((n, m + 1), dtype=bool) if reach is None else np.concatenate(
+        [np.ones((n, 1), dtype=bool), np.asarray(reach, dtype=bool)], axis=1
+    )
+    with np.errstate(invalid="ignore"):
+        wait = np.maximum(0.0, data.t_min[None, None, :] - data.t_now - data.E)
+        worst = data.K + data.alpha_idle * wait
+    cheap = data.possible & (worst <= data.revenue[None, None, :])
+    # a route ending in b itself is irrelevant (b is scheduled then)
+    cheap[:, 1:, :] |= np.eye(m, dtype=bool)[None]
+    fine = cheap | ~ends[:, :, None]
+    able = fine.all(axis=1) & ~blocked
+    return ~skip & (able.sum(axis=0) * p >= m)

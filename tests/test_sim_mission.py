@@ -161,7 +161,13 @@ def test_victim_position_correction_lets_the_robot_supply_it():
     cfg = SimConfig(delta_v=0.6, revisit_interval=5.0, victim_position_error=2.0, sign_of_life_period=5.0)
     plain = [run_sim(world, config=cfg, seed=s, clock=clock()) for s in range(6)]
     agent = [
-        run_sim(world, config=cfg, seed=s, clock=clock(), supervisors=[SupervisionAgent([CorrectVictimPositions(delay=1.0)])])
+        run_sim(
+            world,
+            config=cfg,
+            seed=s,
+            clock=clock(),
+            supervisors=[SupervisionAgent([CorrectVictimPositions(delay=1.0)])],
+        )
         for s in range(6)
     ]
     for a, b in zip(plain, agent, strict=True):
@@ -286,8 +292,12 @@ def test_cli_sim_bad_input_is_one_line(argv, needle, capsys):
 
 def test_cli_commands_file_may_be_a_script(tmp_path, capsys):
     script = tmp_path / "s.json"
-    script.write_text(json.dumps([{"at": 0, "command": {"kind": "forbid", "robots": ["uav"], "tasks": ["7"]}}]))
-    rc = main(["sim", str(SCEN / "robocup2009.json"), "--allocator", "greedy", "--commands", str(script), "--json"])
+    script.write_text(
+        json.dumps([{"at": 0, "command": {"kind": "forbid", "robots": ["uav"], "tasks": ["7"]}}])
+    )
+    rc = main(
+        ["sim", str(SCEN / "robocup2009.json"), "--allocator", "greedy", "--commands", str(script), "--json"]
+    )
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and "7" not in out["routes"]["uav"] and out["commands"]
     assert math.isfinite(out["mission_time"])

@@ -104,7 +104,10 @@ def to_cp_model(model: CircuitModel, *, objective: bool = True, assume: bool = F
     for blk in model.col_blocks:
         lo, hi = model.x_lo[blk.start : blk.stop].tolist(), model.x_hi[blk.start : blk.stop].tolist()
         if blk.name in _BOOL_BLOCKS:
-            xs.extend(cp.new_bool_var("") if h >= 1 else cp.new_int_var(0, 0, "") for h in hi)
+            xs.extend(
+                cp.new_bool_var("") if lo_ < 1 <= h else cp.new_int_var(min(lo_, 1), min(h, 1), "")
+                for lo_, h in zip(lo, hi, strict=True)
+            )
         else:
             xs.extend(cp.new_int_var(lo_, hi_, "") for lo_, hi_ in zip(lo, hi, strict=True))
     a0 = model.arc_start

@@ -546,7 +546,9 @@ def run_sim(
         if not sim.busy():
             # robots that hold work but say nothing: wait until the watchdog can tell whether they are lost
             silent = [
-                ms.last_life[r.id] + ms.lost_after + 1e-6 for r in st.robots if r.route and r.id not in ms.lost
+                ms.last_life[r.id] + ms.lost_after + 1e-6
+                for r in st.robots
+                if r.route and r.id not in ms.lost
             ]
             pending = min(
                 [*(s.next_time() for s in ms.supervisors), *ms.stuck_until.values(), *silent, math.inf]

@@ -359,9 +359,15 @@ class ExploreUnseenRooms:
             ) & free
             if not inside.any() or seen[inside].mean() >= self.threshold:
                 continue
-            if open_xy.size and (
-                (open_xy[:, 0] >= x0) & (open_xy[:, 0] <= x1) & (open_xy[:, 1] >= y0) & (open_xy[:, 1] <= y1)
-            ).any():
+            if (
+                open_xy.size
+                and (
+                    (open_xy[:, 0] >= x0)
+                    & (open_xy[:, 0] <= x1)
+                    & (open_xy[:, 1] >= y0)
+                    & (open_xy[:, 1] <= y1)
+                ).any()
+            ):
                 continue
             cand = np.flatnonzero(inside & ~seen)
             if cand.size == 0:
