@@ -150,3 +150,17 @@ def write_report(lines: list[str], md_path: Path, csv_path: Path, png_path: Path
     ]
     md_path.write_text("\n".join(lines), encoding="utf-8")
     print("wrote", md_path, csv_path, png_path if plotted else "(no png)")
+
+
+def progress(items: Sequence[Any], desc: str) -> Iterable[Any]:
+    """Iterate with a progress bar on stderr (tqdm when installed, else a plain counter)."""
+    if importlib.util.find_spec("tqdm") is not None:
+        from tqdm import tqdm
+
+        yield from tqdm(items, desc=desc, file=sys.stderr, leave=False)
+        return
+    total = len(items)
+    for k, item in enumerate(items, 1):
+        print(f"\r{desc}: {k}/{total}", end="", file=sys.stderr, flush=True)
+        yield item
+    print(file=sys.stderr)

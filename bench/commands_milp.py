@@ -13,7 +13,6 @@ Run: ``python -m bench.commands_milp [--quick]``.
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,6 @@ from formulations import get_formulation
 from tasking.commands import Assign, ExcludeSequence, Forbid, Group, Prefer
 from tasking.instance import Instance, Robot, Task
 from tasking.io import load_instance
-from tasking.mission import run_mission
 from tasking.planner import Planner
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -107,36 +105,11 @@ def extend_rows(quick: bool) -> tuple[list[dict], list[str]]:
 
 
 def supervised_missions(quick: bool) -> list[dict]:
-    inst = load_instance(ROOT / "instances" / "two_rooms.json")
+    from bench.experiments.fig7_8 import mission_pair, two_rooms
+
+    inst = two_rooms()
     horizons = (1, 2, 3) if quick else tuple(range(1, 10))
-    supervisor = [Assign(task="13")]  # 7.4.2: one robot gets task 13 in the first step (5.26)
-    out = []
-    for p in horizons:
-        planner = Planner(options=Planner().options)
-        t0 = time.perf_counter()
-        auto = run_mission(inst, planner, horizon=p)
-        t1 = time.perf_counter()
-        sup = run_mission(inst, planner, horizon=p, commands=supervisor)
-        t2 = time.perf_counter()
-        first_rows = (sup.steps[0].plan.model.rows - auto.steps[0].plan.model.rows) if sup.steps else 0
-        out.append(
-            {
-                "p": p,
-                "rows_added_step1": first_rows,
-                "auto_travel": auto.travel_cost,
-                "sup_travel": sup.travel_cost,
-                "auto_mission_time": auto.mission_time,
-                "sup_mission_time": sup.mission_time,
-                "auto_calc_s": auto.calc_seconds,
-                "sup_calc_s": sup.calc_seconds,
-                "calc_ratio_sup_over_auto": sup.calc_seconds / auto.calc_seconds
-                if auto.calc_seconds
-                else float("nan"),
-                "wall_s": t2 - t0,
-                "auto_wall_s": t1 - t0,
-            }
-        )
-    return out
+    return [mission_pair(inst, Planner(), p) for p in horizons]
 
 
 def main() -> None:

@@ -1,1 +1,4 @@
-"""Experiments that reproduce the thesis figures and tables (one module each, ``python -m bench.experiments.NAME``)."""
+"""Experiments that reproduce the thesis figures and tables.
+
+One module each: ``python -m bench.experiments.NAME [--quick]``.
+"""

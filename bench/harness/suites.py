@@ -1,0 +1,205 @@
+"""The named suites of ``python -m bench run SUITE``.
+
+Every suite is built by a function of ``quick`` (the minutes-long CI
+variant), so its expansion is deterministic: the same name and options give
+the same jobs in the same order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+from bench.harness.specs import (
+    CaseSpec,
+    CommandSpec,
+    InstanceSpec,
+    SpecError,
+    Suite,
+    lns,
+    peer,
+    planner,
+)
+from tasking.families import FAMILIES
+
+TWO_ROOMS = "instances/two_rooms.json"
+ROBOCUP = "instances/robocup2009.json"
+ROBOCUP_COMMANDS = "instances/commands/robocup2009_supervisor.json"
+
+
+def two_rooms(quick: bool) -> Suite:
+    return Suite(
+        name="two_rooms",
+        description=(
+            "Two rooms (`instances/two_rooms.json`, 2 UAVs x 18 targets) at the full horizon p = 9: "
+            "the best exact formulation and backend against the thesis formulation on HiGHS, "
+            "in the same run and with the same time limit."
+        ),
+        cases=(CaseSpec(InstanceSpec(file=TWO_ROOMS, horizon=9)),),
+        solvers=(planner("exact", "highs"), planner("circuit", "cpsat"), planner("thesis", "highs")),
+        repeats=3,
+        time_limit=5.0 if quick else 60.0,
+        baseline="thesis/highs",
+        quick=quick,
+        notes=("Target: the proven optimum in under 1 s (wall, build + solve) with the best solver.",),
+    )
+
+
+def random_small(quick: bool) -> Suite:
+    fams = ("uniform", "clustered") if quick else FAMILIES
+    seeds = (0,) if quick else tuple(range(5))
+    m = 12 if quick else 25
+    cases = tuple(CaseSpec(InstanceSpec(family=f, n=3, m=m, seed=s)) for f in fams for s in seeds)
+    return Suite(
+        name="random_small",
+        description=(
+            f"Random 3 x {m} instances ({', '.join(fams)}; seeds {', '.join(map(str, seeds))}; "
+            "default horizon ceil(1.25 m / n)) solved to proven optimality by the exact MILP on "
+            "HiGHS and SCIP and the circuit model on CP-SAT."
+        ),
+        cases=cases,
+        solvers=(planner("exact", "highs"), planner("circuit", "cpsat"), planner("exact", "scip")),
+        repeats=1,
+        time_limit=10.0 if quick else 60.0,
+        baseline="exact/highs",
+        quick=quick,
+        notes=("Target: random 3 x 25 proven optimal in under 60 s.",),
+    )
+
+
+def large(quick: bool) -> Suite:
+    sizes = ((10, 30),) if quick else ((10, 100), (20, 200))
+    seeds = (0,) if quick else tuple(range(5))
+    cases = tuple(
+        CaseSpec(InstanceSpec(family=f, n=n, m=m, seed=s)) for n, m in sizes for f in FAMILIES for s in seeds
+    )
+    return Suite(
+        name="large",
+        description=(
+            f"Large instances ({', '.join(f'{n} x {m}' for n, m in sizes)}; the four families; seeds "
+            f"{', '.join(map(str, seeds))}): this library's anytime heuristic (`lns`) and the circuit "
+            "model on CP-SAT against OR-Tools routing and PyVRP, all with the same time limit, every "
+            "plan scored by this library's objective."
+        ),
+        cases=cases,
+        solvers=(lns(), peer("ortools"), peer("pyvrp"), planner("circuit", "cpsat")),
+        repeats=1,
+        time_limit=2.0 if quick else 10.0,
+        baseline="ortools",
+        references=("ortools", "pyvrp"),
+        quick=quick,
+        notes=("Target: median quality ratio ours / peer <= 1.00 over seeds, per family and size.",),
+    )
+
+
+def commands(quick: bool) -> Suite:
+    fams = ("uniform", "clustered")
+    sizes = (12,) if quick else (12, 15, 18)
+    seeds = (0,) if quick else (0, 1, 2)
+    cases: list[CaseSpec] = []
+    for m in sizes:
+        for f in fams:
+            for s in seeds:
+                inst = InstanceSpec(family=f, n=3, m=m, seed=s)
+                cases.append(CaseSpec(inst))
+                cases.append(CaseSpec(inst, CommandSpec(count=3, seed=s)))
+    return Suite(
+        name="commands",
+        description=(
+            f"The thesis's central claim: time to the proven optimum with and without three hard "
+            f"supervisor commands (Assign, Forbid, Group drawn from the seed) on random 3 x "
+            f"{'/'.join(map(str, sizes))} instances ({', '.join(fams)}; seeds {', '.join(map(str, seeds))})."
+        ),
+        cases=tuple(cases),
+        solvers=(planner("exact", "highs"), planner("circuit", "cpsat")),
+        repeats=1,
+        time_limit=10.0 if quick else 60.0,
+        baseline=None,
+        quick=quick,
+        notes=("Ratio = wall seconds with commands / without, per instance and solver; < 1 means faster.",),
+    )
+
+
+def scenarios(quick: bool) -> Suite:
+    files = (ROBOCUP, "instances/robocup2009_deadline14.json", "instances/robocup2009_deadline3_14.json")
+    cases = [CaseSpec(InstanceSpec(file=f)) for f in files]
+    cases.insert(1, CaseSpec(InstanceSpec(file=ROBOCUP), CommandSpec(file=ROBOCUP_COMMANDS)))
+    return Suite(
+        name="scenarios",
+        description=(
+            "The thesis scenarios of RoboCup 2009 (3 robots x 20 tasks, p = 4; with the supervisor's "
+            "command file, and the deadline variants), exact and circuit against the thesis model."
+        ),
+        cases=tuple(cases),
+        solvers=(planner("exact", "highs"), planner("circuit", "cpsat"), planner("thesis", "highs")),
+        repeats=1,
+        time_limit=10.0 if quick else 60.0,
+        baseline="thesis/highs",
+        quick=quick,
+    )
+
+
+def smoke(quick: bool) -> Suite:
+    inst = InstanceSpec(family="uniform", n=2, m=5, seed=0)
+    return Suite(
+        name="smoke",
+        description="Tiny sanity suite for CI: every solver kind on two small instances (one with commands).",
+        cases=(
+            CaseSpec(InstanceSpec(file="instances/tiny_line.json")),
+            CaseSpec(inst),
+            CaseSpec(inst, CommandSpec(count=2, seed=0)),
+        ),
+        solvers=(
+            planner("exact", "highs"),
+            planner("circuit", "cpsat"),
+            lns(),
+            peer("ortools"),
+            peer("pyvrp"),
+        ),
+        repeats=1,
+        time_limit=2.0,
+        baseline="exact/highs",
+        quick=quick,
+    )
+
+
+SUITES: dict[str, tuple[Callable[[bool], Suite], str]] = {
+    "two_rooms": (two_rooms, "two_rooms.json at p = 9: exact/highs, circuit/cpsat vs thesis/highs"),
+    "random_small": (random_small, "random 3 x 25, four families, 5 seeds: time to proven optimum"),
+    "large": (large, "10 x 100 and 20 x 200: lns and circuit/cpsat vs OR-Tools and PyVRP at 10 s"),
+    "commands": (commands, "time to proven optimum with / without 3 hard supervisor commands"),
+    "scenarios": (scenarios, "RoboCup 2009 scenarios (and supervisor commands) vs the thesis model"),
+    "smoke": (smoke, "tiny sanity suite for CI (alias: quick)"),
+}
+"""Suite name -> (builder, one-line description)."""
+
+ALIASES = {"quick": "smoke"}
+
+
+def get_suite(
+    name: str,
+    quick: bool = False,
+    *,
+    repeats: int | None = None,
+    time_limit: float | None = None,
+    baseline: str | None = None,
+) -> Suite:
+    """The suite ``name`` with the CLI overrides applied.
+
+    Raises
+    ------
+    SpecError
+        On an unknown suite or a bad override (the field is named).
+    """
+    key = ALIASES.get(name, name)
+    if key not in SUITES:
+        raise SpecError("suite", f"unknown suite {name!r}; choose from {', '.join([*SUITES, *ALIASES])}")
+    suite = SUITES[key][0](quick)
+    changes: dict[str, object] = {}
+    if repeats is not None:
+        changes["repeats"] = repeats
+    if time_limit is not None:
+        changes["time_limit"] = time_limit
+    if baseline is not None:
+        changes["baseline"] = baseline
+    return replace(suite, **changes) if changes else suite  # type: ignore[arg-type]
