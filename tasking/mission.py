@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from tasking.command_log import CommandLog
@@ -22,7 +22,7 @@ from tasking.instance import Instance
 from tasking.plan import Plan, evaluate
 from tasking.planner import Planner
 
-__all__ = ["MissionResult", "MissionStep", "run_mission"]
+__all__ = ["MissionResult", "MissionStep", "run_mission", "sink_missed_deadlines"]
 
 
 @dataclass(frozen=True)
@@ -128,6 +128,28 @@ class MissionResult:
         }
 
 
+def sink_missed_deadlines(instance: Instance) -> Instance:
+    """``instance`` with every soft deadline that no robot can still meet dropped (``t_max = inf``).
+
+    Lateness already certain is sunk: charging it would make doing nothing
+    optimal once any work delays the late task's estimated completion (the
+    unscheduled-task estimate appends it to the route of the robot that
+    reaches it soonest), and a rolling horizon would stall.  Hard deadlines
+    are kept (their infeasibility is reported).  Returns ``instance`` itself
+    when nothing is dropped.
+    """
+    if not instance.m or not instance.n:
+        return instance
+    earliest = instance.t_now + instance.times[:, 0, :].min(axis=0)
+    tasks = list(instance.tasks)
+    changed = False
+    for j, t in enumerate(tasks):
+        if math.isfinite(t.t_max) and not t.hard_deadline and earliest[j] > t.t_max + 1e-9:
+            tasks[j] = replace(t, t_max=math.inf)
+            changed = True
+    return replace(instance, tasks=tuple(tasks)) if changed else instance
+
+
 def run_mission(
     instance: Instance,
     planner: Planner | None = None,
@@ -138,6 +160,7 @@ def run_mission(
     commands: CommandLog | Sequence[Command] | None = None,
     prepare: Callable[[Instance, int], Instance] | None = None,
     start: Literal["previous", "greedy", "none"] = "previous",
+    sink_missed: bool = True,
 ) -> MissionResult:
     """Run the rolling horizon until no task remains or none can be assigned.
 
@@ -165,6 +188,9 @@ def run_mission(
     start : {"previous", "greedy", "none"}
         MIP start of each step: the part of the previous plan that was not
         executed (with ``commit``), a greedy plan, or none.
+    sink_missed : bool
+        Plan each step with the soft deadlines nobody can still meet dropped
+        (:func:`sink_missed_deadlines`); the mission's figures are unchanged.
     """
     if commit is not None and commit < 1:
         raise ValueError(f"commit must be >= 1, got {commit}")
@@ -184,6 +210,8 @@ def run_mission(
     status = "complete"
     while current.m and len(steps) < max_steps:
         to_plan = prepare(current, len(steps)) if prepare else current
+        if sink_missed:
+            to_plan = sink_missed_deadlines(to_plan)
         hint = None
         if start == "greedy":
             hint = greedy_plan(to_plan, p)

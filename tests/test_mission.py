@@ -1,3 +1,4 @@
+import math
 from pathlib import Path
 
 import pytest
@@ -104,3 +105,25 @@ def test_greedy_plan_is_valid_and_no_better_than_the_optimum():
         ev = evaluate(inst, routes, p)
         assert ev.violations == ()
         assert ev.objective >= Planner().solve(inst, p).objective - 1e-6
+
+
+def test_missed_soft_deadlines_are_sunk_so_the_rolling_horizon_does_not_stall():
+    from dataclasses import replace
+
+    from tasking.mission import sink_missed_deadlines
+
+    inst = load_instance(ROOT / "instances" / "robocup2009.json")
+    tight = {"14": 20.0, "3": 35.0}  # task 3 cannot be met by anyone once step 1 is over
+    inst = replace(inst, tasks=tuple(replace(t, t_max=tight.get(t.id, t.t_max)) for t in inst.tasks))
+    stalled = run_mission(inst, horizon=2, sink_missed=False)
+    assert stalled.status == "stalled" and stalled.remaining
+    done = run_mission(inst, horizon=2)
+    assert done.status == "complete" and not done.remaining
+    for s in done.steps:
+        assert s.executed
+    late = replace(inst, t_now=500.0)
+    sunk = sink_missed_deadlines(late)
+    assert all(math.isinf(t.t_max) for t in sunk.tasks)
+    hard = replace(late, tasks=tuple(replace(t, hard_deadline=t.id == "3") for t in late.tasks))
+    assert sink_missed_deadlines(hard).tasks[hard.task_index("3")].t_max == 35.0
+    assert sink_missed_deadlines(inst) is inst  # nothing missed at the start

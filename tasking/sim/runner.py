@@ -54,6 +54,7 @@ from tasking.commands import AddTask, Command, DeleteTask, ModifyTask, UnlockTas
 from tasking.costs import instant_pipeline, violations
 from tasking.events.event import Event
 from tasking.instance import Instance
+from tasking.mission import sink_missed_deadlines
 from tasking.plan import plan_from_routes, validate
 from tasking.planner import Planner
 from tasking.sim.faults import Fault
@@ -310,16 +311,9 @@ class _Mission:
                 E[i, 0, :] = np.inf
             elif r.id in keep:
                 E[i, 0, :] += keep[r.id][1]
-        # a soft deadline nobody can still meet is sunk: plan the rest (module docstring)
-        earliest = E[:, 0, :].min(axis=0) if len(inst.robots) else np.full(len(tasks), np.inf)
-        fixed = []
-        for j, t in enumerate(tasks):
-            if math.isfinite(t.t_max) and not t.hard_deadline and earliest[j] > t.t_max + _EPS:
-                t = replace(t, t_max=math.inf)
-            fixed.append(t)
-        return Instance(
+        planned = Instance(
             inst.robots,
-            tuple(fixed),
+            tuple(tasks),
             costs=K,
             times=E,
             alpha_idle=inst.alpha_idle,
@@ -327,6 +321,7 @@ class _Mission:
             horizon=self.horizon,
             name=f"{inst.name}@{self.sim.time:g}",
         )
+        return sink_missed_deadlines(planned)  # lateness already certain is sunk (module docstring)
 
     def _log_for(self, inst: Instance) -> CommandLog:
         """The log restricted to task types that exist now (a type may have no open task yet or any more)."""
