@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         result = run_suite(suite, executor, args.out, progress=not args.no_progress)
     finally:
         executor.close()
-    print(result.paths["md"].read_text(encoding="utf-8").split("## Failures")[0].rstrip())
+    print(result.paths["md"].read_text(encoding="utf-8").split("## All runs")[0].rstrip())
     return 0
 
 

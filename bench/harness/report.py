@@ -409,7 +409,10 @@ def _plot_times(summary: Sequence[Summary], path: Path, title: str) -> None:
 def _plot_quality(table: Sequence[dict[str, Any]], path: Path, title: str) -> None:
     plt = pyplot()
     groups = list(dict.fromkeys(f"{t['family']}\n{t['size']}" for t in table))
-    series = list(dict.fromkeys(f"{t['solver']} / {t['reference']}" for t in table))
+    series = list(
+        dict.fromkeys(f"{t['solver']} / {t['reference']}" for t in table if math.isfinite(t["median_ratio"]))
+    )
+    finite = [t["median_ratio"] for t in table if math.isfinite(t["median_ratio"])]
     fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(groups) + 2), 4.5))
     width = 0.8 / max(1, len(series))
     for k, name in enumerate(series):
@@ -420,6 +423,9 @@ def _plot_quality(table: Sequence[dict[str, Any]], path: Path, title: str) -> No
                 ys.append(t["median_ratio"])
         ax.bar(xs, ys, width, label=name)
     ax.axhline(1.0, color="black", lw=0.8, ls="--")
+    if finite:  # ratios sit near 1: zoom on them
+        span = max(0.02, max(abs(q - 1.0) for q in finite) * 1.2)
+        ax.set_ylim(1.0 - span, 1.0 + span)
     ax.set_xticks(range(len(groups)))
     ax.set_xticklabels(groups, fontsize=8)
     ax.set_ylabel("median quality ratio (<= 1: at least as good as the peer)")
@@ -441,13 +447,26 @@ def _plot_commands(pairs: Sequence[dict[str, Any]], path: Path, title: str) -> N
         ys = [p["with_s"] for p in sel]
         if xs:
             lo, hi = min(lo, *xs, *ys), max(hi, *xs, *ys)
-        ax.scatter(xs, ys, label=solver, s=18)
+        both = [p["with_proven"] and p["without_proven"] for p in sel]
+        dots = ax.scatter(
+            [x for x, b in zip(xs, both, strict=True) if b],
+            [y for y, b in zip(ys, both, strict=True) if b],
+            label=solver,
+            s=18,
+        )
+        ax.scatter(
+            [x for x, b in zip(xs, both, strict=True) if not b],
+            [y for y, b in zip(ys, both, strict=True) if not b],
+            s=18,
+            facecolors="none",
+            edgecolors=dots.get_facecolor(),
+        )
     if hi > 0:
         ax.plot([lo, hi], [lo, hi], color="black", lw=0.8, ls="--")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("seconds without commands")
-    ax.set_ylabel("seconds with commands (below the line: faster)")
+    ax.set_ylabel("seconds with commands (below the line: faster; hollow: a time limit)")
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
