@@ -41,10 +41,13 @@ ROWS: tuple[tuple[str, str, int, tuple[float, float, float], tuple[float, float,
 def run(quick: bool, time_limit: float) -> list[dict[str, Any]]:
     sup_cmds = load_scenario(SCENARIOS / "robocup2009_supervised.json").commands
     cases = [
-        (r, mode) for r in (ROWS[:1] + ROWS[2:3] if quick else ROWS) for mode in ("autonomous", "supervised")
+        (r, mode, ex)
+        for ex in ("sync", "async")
+        for r in (ROWS[:1] + ROWS[2:3] if quick else ROWS)
+        for mode in ("autonomous", "supervised")
     ]
     out = []
-    for (cons, name, p, th_auto, th_sup), mode in progress(cases, "table7_3"):
+    for (cons, name, p, th_auto, th_sup), mode, ex in progress(cases, "table7_3"):
         sc = load_scenario(SCENARIOS / f"{name}.json")
         planner = Planner(backend="highs", options=SolveOptions(time_limit=time_limit))
         res = run_sim(
@@ -53,7 +56,7 @@ def run(quick: bool, time_limit: float) -> list[dict[str, Any]]:
             horizon=p,
             config=sc.config,
             commands=sup_cmds if mode == "supervised" else (),
-            sync=True,
+            sync=ex == "sync",
         )
         th = th_sup if mode == "supervised" else th_auto
         deadlines = {t.id: t.t_max for t in sc.world.tasks if t.t_max != float("inf")}
@@ -61,6 +64,7 @@ def run(quick: bool, time_limit: float) -> list[dict[str, Any]]:
         met = sum(done_at.get(tid, float("inf")) <= tmax + 1e-6 for tid, tmax in deadlines.items())
         out.append(
             {
+                "execution": ex,
                 "constraints": cons,
                 "mode": mode,
                 "p": p,
@@ -85,6 +89,7 @@ def ratios(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         a, s = rows[k], rows[k + 1]
         out.append(
             {
+                "execution": a["execution"],
                 "constraints": a["constraints"],
                 "p": a["p"],
                 **{
@@ -102,8 +107,8 @@ def ratios(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def plot(rat: list[dict[str, Any]], path: Path) -> None:
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    labels = [f"{r['constraints']}\np={r['p']}" for r in rat]
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    labels = [f"{r['constraints']}\np={r['p']} {r['execution']}" for r in rat]
     xs = range(len(rat))
     for ax, key in zip(axes, ("mission_time", "travel_cost", "calc_s"), strict=True):
         ax.bar([x - 0.2 for x in xs], [r[f"{key}_ratio"] for r in rat], 0.4, label="this library")
@@ -128,6 +133,7 @@ def main() -> None:
     rows = run(args.quick, args.time_limit)
     rat = ratios(rows)
     cols = [
+        "execution",
         "constraints",
         "mode",
         "p",
@@ -146,7 +152,16 @@ def main() -> None:
         "bench.experiments.table7_3",
         [f"exact on HiGHS, 1 thread, per-solve limit {args.time_limit:g} s; simulator, sync steps"],
     )
-    lines += ["", "## Missions", ""]
+    lines += [
+        "",
+        "Execution `sync`: whole plans, re-plan when every robot is done (7.4.2).  `async`: a robot",
+        "that finishes its plan triggers a re-plan for all — what the library objective's estimate for",
+        "unscheduled tasks with deadlines assumes (it appends them to the route of the robot that reaches",
+        "them soonest), so deadlines the sync execution misses are met there.",
+        "",
+        "## Missions",
+        "",
+    ]
     lines += md_table(cols, ([r[c] if isinstance(r[c], str) else fmt(r[c]) for c in cols] for r in rows))
     rcols = list(rat[0])
     lines += ["", "## Supervised / autonomous, ours and the thesis's", ""]
