@@ -1,0 +1,458 @@
+"""What both peer solvers share: the prepared problem, integer scaling, results.
+
+A peer never sees the raw instance.  :func:`build_problem` runs
+``Planner().prepare`` exactly as the MILP planner does, so the peer plans the
+instance with the soft commands already applied (cost factors, soft
+deadlines) and receives the resolved hard commands as index-level
+requirements (:mod:`formulations.requirements`).  Its routes are then
+evaluated by :func:`tasking.plan.plan_from_routes` on that same prepared
+instance, so a peer's objective is the library's objective, comparable one
+to one with the MILP's.
+
+Integer scaling
+---------------
+Both peers take integers.  Times are scaled by ``TIME_SCALE = 1000``
+(milliseconds for data in seconds) and rounded *conservatively*: execution
+times and ``t_min`` are rounded up, deadlines down, so a schedule that is
+feasible in the scaled model is feasible in the real one.  Costs are scaled
+by ``cost_scale = TIME_SCALE * q``, where ``q`` in ``(1, 10, 100, 1000)`` is
+the smallest factor that makes ``q * alpha_idle`` and ``q * alpha_late``
+integers (penalty coefficients per scaled time unit); costs, revenues and
+prizes are rounded to the nearest integer.  Data given to the millimetre /
+millisecond (every generated family) are thus represented exactly.
+
+Unscheduled tasks
+-----------------
+The library charges a task left out of the plan with a finite ``t_max`` the
+lateness it would have if appended to the route of the robot that reaches it
+soonest.  That depends on the other routes' ends, which neither peer can
+express.  Both peers add to the drop penalty (prize) of such a task its
+lateness as seen from the robots' starts, ``alpha_late * max(0, min_i (t_now
++ E[i, 0, j]) - t_max)``: on instances whose times satisfy the triangle
+inequality this is a lower bound of the true charge.  The returned plan is
+always evaluated exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from formulations.model import ProblemArrays
+from formulations.requirements import AssignReq, Requirement
+from tasking.command_log import CommandLog, Directives
+from tasking.commands import Command
+from tasking.instance import Instance
+from tasking.plan import Plan, Status, evaluate, plan_from_routes
+
+__all__ = [
+    "TIME_SCALE",
+    "PeerError",
+    "PeerProblem",
+    "PeerResult",
+    "PeerUnavailableError",
+    "build_problem",
+    "dedupe",
+    "finish",
+    "node_matrices",
+    "start_indices",
+    "vehicle_classes",
+]
+
+TIME_SCALE = 1000
+"""Scaled time units per time unit of the instance."""
+
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+
+class PeerError(ValueError):
+    """A bad peer request: unknown peer name, bad argument, unknown start route entry."""
+
+
+class PeerUnavailableError(PeerError):
+    """The peer's package is not installed.
+
+    Attributes
+    ----------
+    peer, package : str
+        The peer asked for and the package it needs.
+    """
+
+    def __init__(self, peer: str, package: str, extra: str) -> None:
+        self.peer = peer
+        self.package = package
+        super().__init__(
+            f"peer {peer!r} needs the package {package!r}, which is not installed (pip install {extra})"
+        )
+
+
+@dataclass(frozen=True)
+class PeerResult:
+    """The outcome of one peer solve.
+
+    Attributes
+    ----------
+    plan : Plan
+        Routes with every figure recomputed by :func:`tasking.plan.plan_from_routes`
+        on the prepared instance (status ``FEASIBLE``, or ``NO_SOLUTION`` /
+        ``INFEASIBLE`` with empty routes), ``backend`` = the peer's name.
+    peer : str
+        The peer's name.
+    translated : tuple of str
+        Labels of the hard commands translated into the peer's features.
+    untranslated : tuple of str
+        Hard commands the peer cannot express, each ``"label: why"``; the
+        returned routes may break them (``plan.message`` then names them).
+    seconds : float
+        Wall time including the model build.
+    """
+
+    plan: Plan
+    peer: str
+    translated: tuple[str, ...]
+    untranslated: tuple[str, ...]
+    seconds: float
+
+
+@dataclass(frozen=True)
+class PeerProblem:
+    """The prepared problem in the integer form both peers consume.
+
+    Attributes
+    ----------
+    instance : Instance
+        The prepared instance (soft commands applied); plans are evaluated on it.
+    data : ProblemArrays
+        Its arrays at the planning horizon.
+    directives : Directives
+        The resolved commands (for checking routes against hard commands).
+    requirements : tuple of Requirement
+        The hard commands, as the MILP sees them.
+    lapsed : tuple of str
+        Commands that no longer apply.
+    q : int
+        Penalty scale: cost units per objective unit = ``TIME_SCALE * q``.
+    possible : ndarray of bool, shape (n, m + 1, m)
+        Moves with finite cost and time.
+    cost : ndarray of int64, shape (n, m + 1, m)
+        Scaled move costs (0 where impossible).
+    duration : ndarray of int64, shape (n, m + 1, m)
+        Scaled execution times, rounded up (0 where impossible).
+    t_now, t_min : int, ndarray of int64
+        Scaled current time and earliest completions (rounded up).
+    deadline : ndarray of int64, shape (m,)
+        Hard latest completion (hard deadlines, assignment deadlines; rounded
+        down), ``-1`` where none.
+    soft_due : ndarray of int64, shape (m,)
+        Soft latest completion (finite ``t_max`` without hard deadline, with
+        ``alpha_late > 0``; rounded down), ``-1`` where none.
+    prize : ndarray of int64, shape (m,)
+        Scaled drop penalty: revenue plus the lateness estimate from the starts.
+    time_bound : int
+        Scaled time no feasible route ends after.
+    idle_coef, late_coef : int
+        Scaled penalty per scaled time unit of idle and of lateness.
+    """
+
+    instance: Instance
+    data: ProblemArrays
+    directives: Directives
+    requirements: tuple[Requirement, ...]
+    lapsed: tuple[str, ...]
+    q: int
+    possible: BoolArray
+    cost: IntArray
+    duration: IntArray
+    t_now: int
+    t_min: IntArray
+    deadline: IntArray
+    soft_due: IntArray
+    prize: IntArray
+    time_bound: int
+    idle_coef: int
+    late_coef: int
+
+    @property
+    def n(self) -> int:
+        """Number of robots."""
+        return self.data.n
+
+    @property
+    def m(self) -> int:
+        """Number of tasks."""
+        return self.data.m
+
+    @property
+    def p(self) -> int:
+        """Planning horizon (most tasks per robot)."""
+        return self.data.horizon
+
+    @property
+    def cost_scale(self) -> int:
+        """Cost units per objective unit."""
+        return TIME_SCALE * self.q
+
+    @property
+    def waits(self) -> bool:
+        """True when some task's ``t_min`` lies after ``t_now`` (idle time can occur)."""
+        return bool((self.t_min > self.t_now).any())
+
+    @property
+    def timed(self) -> bool:
+        """True when the schedule matters: waits, deadlines or soft due dates."""
+        return self.waits or bool((self.deadline >= 0).any() or (self.soft_due >= 0).any())
+
+
+def _penalty_scale(*alphas: float) -> int:
+    for q in (1, 10, 100, 1000):
+        if all(abs(a * q - round(a * q)) <= 1e-9 * max(1.0, a * q) for a in alphas):
+            return q
+    return 1000
+
+
+def build_problem(
+    instance: Instance,
+    horizon: int | None,
+    commands: CommandLog | Sequence[Command] | None,
+) -> PeerProblem:
+    """Prepare ``instance`` with ``commands`` as the MILP planner does, and scale it.
+
+    Parameters
+    ----------
+    instance : Instance
+        The problem.
+    horizon : int, optional
+        Planning horizon p (default ``instance.horizon``).
+    commands : CommandLog or sequence of Command, optional
+        Supervisor commands in force.
+    """
+    from tasking.planner import Planner  # the planner imports the backends registry; keep it lazy
+
+    prep = Planner().prepare(instance, commands)
+    inst = prep.instance
+    data = inst.arrays(horizon)
+    m = data.m
+    q = _penalty_scale(data.alpha_idle, data.alpha_late)
+    cs = TIME_SCALE * q
+    possible = np.asarray(data.possible, dtype=np.bool_)
+    K = np.where(possible, data.K, 0.0)
+    E = np.where(possible, data.E, 0.0)
+    cost = np.rint(K * cs).astype(np.int64)
+    duration = np.ceil(E * TIME_SCALE - 1e-9).astype(np.int64)
+    duration = np.maximum(duration, 0)
+    t_now = math.ceil(data.t_now * TIME_SCALE - 1e-9)
+    t_min = np.maximum(np.ceil(data.t_min * TIME_SCALE - 1e-9).astype(np.int64), t_now)
+
+    hard = np.full(m, math.inf)
+    hard[data.hard_deadline] = data.t_max[data.hard_deadline]
+    for req in prep.requirements:
+        if isinstance(req, AssignReq) and req.deadline is not None:
+            hard[req.task] = min(hard[req.task], req.deadline)
+    deadline = np.full(m, -1, dtype=np.int64)
+    fin = np.isfinite(hard)
+    deadline[fin] = np.floor(hard[fin] * TIME_SCALE + 1e-9).astype(np.int64)
+    soft = np.isfinite(data.t_max) & ~data.hard_deadline & (data.alpha_late > 0)
+    soft_due = np.full(m, -1, dtype=np.int64)
+    soft_due[soft] = np.floor(data.t_max[soft] * TIME_SCALE + 1e-9).astype(np.int64)
+
+    # lateness of a dropped task as seen from the starts (a lower bound on metric instances)
+    from_start = np.where(possible[:, 0, :], data.E[:, 0, :], np.inf)
+    soonest = data.t_now + from_start.min(axis=0, initial=np.inf)
+    est = np.zeros(m)
+    ok = np.isfinite(data.t_max) & np.isfinite(soonest)
+    est[ok] = np.maximum(0.0, soonest[ok] - data.t_max[ok])
+    prize = np.rint((data.revenue + data.alpha_late * est) * cs).astype(np.int64)
+
+    max_e = int(duration[possible].max()) if possible.any() else 0
+    latest_start = max(t_now, int(t_min.max()) if m else t_now)
+    time_bound = latest_start + data.horizon * max_e + 1
+    return PeerProblem(
+        instance=inst,
+        data=data,
+        directives=prep.directives,
+        requirements=tuple(prep.requirements),
+        lapsed=tuple(prep.directives.lapsed),
+        q=q,
+        possible=possible,
+        cost=cost,
+        duration=duration,
+        t_now=t_now,
+        t_min=t_min,
+        deadline=deadline,
+        soft_due=soft_due,
+        prize=prize,
+        time_bound=time_bound,
+        idle_coef=round(data.alpha_idle * q),
+        late_coef=round(data.alpha_late * q),
+    )
+
+
+def start_indices(prob: PeerProblem, start: Mapping[str, Sequence[str]]) -> tuple[list[list[int]], list[str]]:
+    """Translate ``start`` routes into task indices per robot.
+
+    Unknown robots are an error (:class:`PeerError` naming the robot); unknown
+    task ids (e.g. done since) are left out and reported in the notes.
+
+    Returns
+    -------
+    routes : list of list of int
+        Task indices, one list per robot in instance order.
+    notes : list of str
+        What was left out.
+    """
+    inst = prob.instance
+    robot_ids = {r.id for r in inst.robots}
+    for rid in start:
+        if rid not in robot_ids:
+            raise PeerError(f"start: unknown robot {rid!r}")
+    known = {t.id for t in inst.tasks}
+    notes: list[str] = []
+    out: list[list[int]] = []
+    for r in inst.robots:
+        route = list(start.get(r.id, ()))
+        dropped = [t for t in route if t not in known]
+        if dropped:
+            notes.append(f"start: left out unknown tasks {', '.join(dropped)} of {r.id}")
+        out.append([inst.task_index(t) for t in route if t in known])
+    return out, notes
+
+
+def node_matrices(values: IntArray, bad: BoolArray, bad_value: int) -> IntArray:
+    """Per-robot matrices over the peers' node layout, from (n, m + 1, m) move data.
+
+    Nodes ``0 .. m-1`` are the tasks, ``m + r`` is robot ``r``'s start and
+    ``m + n`` the common (dummy) end: every move into it is free, so routes
+    are open.  Row ``m + r`` holds robot ``r``'s moves from its start in
+    *every* robot's matrix (only robot ``r`` ever leaves that node), so robots
+    whose task-to-task data agree get equal matrices (one vehicle class).
+
+    Parameters
+    ----------
+    values : ndarray of int64, shape (n, m + 1, m)
+        Move data, row 0 from the start, row ``a + 1`` after task ``a``.
+    bad : ndarray of bool, shape (n, m + 1, m)
+        Moves that must not be used; they get ``bad_value``.
+    bad_value : int
+        Value of a bad move.
+
+    Returns
+    -------
+    ndarray of int64, shape (n, m + n + 1, m + n + 1)
+    """
+    n, m1, m = values.shape
+    size = m + n + 1
+    v = np.where(bad, bad_value, values).astype(np.int64)
+    out = np.zeros((n, size, size), dtype=np.int64)
+    out[:, :m, :m] = v[:, 1:, :]
+    out[:, m : m + n, :m] = v[:, 0, :][None, :, :]
+    idx = np.arange(m)
+    out[:, idx, idx] = 0  # a task never follows itself
+    return out
+
+
+def vehicle_classes(mats: Sequence[IntArray]) -> tuple[list[IntArray], list[int]]:
+    """Distinct matrices and, per robot, the index of its matrix among them."""
+    seen: dict[bytes, int] = {}
+    distinct: list[IntArray] = []
+    index: list[int] = []
+    for a in mats:
+        key = a.tobytes()
+        if key not in seen:
+            seen[key] = len(distinct)
+            distinct.append(a)
+        index.append(seen[key])
+    return distinct, index
+
+
+def dedupe(labels: Sequence[str]) -> tuple[str, ...]:
+    """Labels in first-seen order, without repeats."""
+    return tuple(dict.fromkeys(labels))
+
+
+def finish(
+    prob: PeerProblem,
+    peer: str,
+    routes: list[list[int]] | None,
+    *,
+    status: Status,
+    t0: float,
+    solve_seconds: float,
+    translated: Sequence[str],
+    untranslated: Sequence[tuple[str, str]],
+    notes: Sequence[str] = (),
+) -> PeerResult:
+    """Turn the peer's routes (task indices per robot) into a :class:`PeerResult`.
+
+    The routes are checked against the instance (impossible moves, horizon,
+    hard deadlines) and against the hard commands.  A route set that breaks
+    the instance, or a *translated* command, is a modelling error: it is not
+    returned as a plan (status ``NO_SOLUTION``, the violations in the message).
+    Breaking an *untranslated* command is reported in the message only.
+    ``untranslated`` holds ``(label, why)`` pairs.
+    """
+    inst = prob.instance
+    message = list(notes)
+    listed = dedupe([f"{lab}: {why}" for lab, why in untranslated])
+    if not status.has_plan:
+        empty = Plan(
+            status=status,
+            routes={r.id: () for r in inst.robots},
+            horizon=prob.p,
+            backend=peer,
+            formulation=peer,
+            solve_seconds=solve_seconds,
+            build_seconds=max(0.0, time.perf_counter() - t0 - solve_seconds),
+            message="; ".join(message),
+            lapsed=prob.lapsed,
+        )
+        return PeerResult(empty, peer, dedupe(translated), listed, time.perf_counter() - t0)
+    assert routes is not None, "a plan status needs routes"
+    plan_routes = {r.id: tuple(inst.tasks[j].id for j in routes[i]) for i, r in enumerate(inst.robots)}
+    broken = list(evaluate(inst, plan_routes, prob.p).violations)
+    cmd = prob.directives.violations(inst, plan_routes)
+    untrans = {lab for lab, _ in untranslated}
+    bad_cmd = [v for v in cmd if not any(f"'{lab}'" in v for lab in untrans)]
+    if broken or bad_cmd:
+        message.append("peer routes rejected: " + "; ".join(broken + bad_cmd))
+        return finish(
+            prob,
+            peer,
+            None,
+            status=Status.NO_SOLUTION,
+            t0=t0,
+            solve_seconds=solve_seconds,
+            translated=translated,
+            untranslated=untranslated,
+            notes=message,
+        )
+    soft_cmd = [v for v in cmd if v not in bad_cmd]
+    if soft_cmd:
+        message.append("untranslated commands broken: " + "; ".join(soft_cmd))
+    plan = plan_from_routes(
+        inst,
+        plan_routes,
+        prob.p,
+        status=status,
+        backend=peer,
+        formulation=peer,
+        solve_seconds=solve_seconds,
+    )
+    plan = replace(
+        plan,
+        message="; ".join(message),
+        lapsed=prob.lapsed,
+        build_seconds=max(0.0, time.perf_counter() - t0 - solve_seconds),
+    )
+    return PeerResult(
+        plan=plan,
+        peer=peer,
+        translated=dedupe(translated),
+        untranslated=listed,
+        seconds=time.perf_counter() - t0,
+    )
