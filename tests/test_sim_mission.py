@@ -305,3 +305,15 @@ def test_cli_commands_file_may_be_a_script(tmp_path, capsys):
 
 def test_uav_type_is_builtin():
     assert UAV.flies
+
+
+def test_an_empty_battery_stops_the_robot_and_the_others_take_over():
+    arena = parse_arena(HALL)
+    robots = [SimRobot("w", WHEELED, "A", battery_life=3.0, idle_drain=0.0), SimRobot("t", TRACKED, "B")]
+    world = World(arena, robots, hall_world().tasks)
+    res = run_sim(world, config=CFG, allocator="greedy", clock=clock())
+    (empty,) = [e for e in res.events if e.type == "battery.empty"]
+    assert empty.robot == "w" and empty.time >= 3.0  # 3 s of motion; serving costs nothing here
+    assert res.finished == "complete" and res.invalid_steps == ()
+    assert res.metrics.travel_time["w"] == pytest.approx(3.0)
+    assert any(s.trigger == "battery.empty" for s in res.steps)

@@ -270,6 +270,9 @@ class _Mission:
             elif ev.type == "robot.stuck":
                 self.stuck_until[ev.robot] = ev.time + float(ev.params.get("duration", 0.0))  # type: ignore[arg-type]
                 triggers.add(ev.type)
+            elif ev.type == "battery.empty":
+                self.lost.add(ev.robot)  # it said so itself: no need to wait for the silence
+                triggers.add(ev.type)
             elif ev.type in _REPLAN_EVENTS or ev.type == "task.done" and self.allocator is not None:
                 triggers.add(ev.type)
         for rid, t in list(self.stuck_until.items()):

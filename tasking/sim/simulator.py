@@ -200,9 +200,11 @@ class Simulator:
 
     Events (:class:`tasking.events.Event`, time = simulation time) are
     appended to :attr:`events` and passed to subscribers: ``task.started``,
-    ``task.done``, ``task.unreachable``, ``victim.found``, ``robot.stuck``,
-    ``battery.level`` and ``signOfLife`` (every ``sign_of_life_period``,
-    not from a lost robot).  Events of one time come in a fixed order:
+    ``task.done``, ``task.unreachable``, ``victim.found``, ``victim.missed``
+    (a supply at a modelled position too far from the victim),
+    ``robot.stuck``, ``battery.level``, ``battery.empty`` (the robot stops
+    for good, like a lost one) and ``signOfLife`` (every
+    ``sign_of_life_period``, not from a lost robot).  Events of one time come in a fixed order:
     faults, then robots in world order, then periodic reports.
 
     Parameters
@@ -421,6 +423,7 @@ class Simulator:
     def next_event_time(self) -> float:
         """The time of the next scheduled change (arrival, completion, fault, periodic report)."""
         t = min((r.next_time(self.time) for r in self._robots.values()), default=math.inf)
+        t = min([t, *(self._empty_time(r) for r in self._robots.values())])
         if self._next_fault < len(self._faults):
             t = min(t, self._faults[self._next_fault].time)
         if any(not r.lost for r in self._robots.values()):
@@ -563,6 +566,16 @@ class Simulator:
         for cb in self._subscribers:
             cb(ev)
 
+    def _empty_time(self, rob: _Robot) -> float:
+        """When ``rob``'s battery runs out at its current drain (inf if it is lost or never)."""
+        if rob.lost:
+            return math.inf
+        used = rob.moving_time + rob.spec.idle_drain * (self.time - rob.moving_time)
+        left = rob.spec.battery_life - used
+        moving = rob.phase == "moving" and not rob.stuck(self.time)
+        rate = 1.0 if moving else rob.spec.idle_drain
+        return math.inf if rate <= 0 else self.time + max(0.0, left) / rate
+
     def _battery(self, rob: _Robot) -> float:
         used = rob.moving_time + rob.spec.idle_drain * (self.time - rob.moving_time)
         return float(min(1.0, max(0.0, 1.0 - used / rob.spec.battery_life)))
@@ -607,6 +620,16 @@ class Simulator:
                 rob.serve_left -= dt
 
     def _process_due(self) -> None:
+        for rob in self._robots.values():  # an empty battery stops the robot for good
+            if not rob.lost and self._empty_time(rob) <= self.time + _EPS:
+                rob.lost = True
+                rob.phase, rob.legs = "idle", []
+                self._emit(
+                    "battery.empty",
+                    rob,
+                    criticality=Criticality.ERROR,
+                    location=(float(rob.pos[0]), float(rob.pos[1])),
+                )
         while (
             self._next_fault < len(self._faults) and self._faults[self._next_fault].time <= self.time + _EPS
         ):
