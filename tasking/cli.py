@@ -17,6 +17,7 @@ from typing import Any, NoReturn
 
 from formulations import FORMULATION_NAMES
 from tasking.backends import BACKENDS, BackendUnavailableError, SolveOptions
+from tasking.cli_types import integer, number
 from tasking.commands import Command, CommandError, load_commands
 from tasking.instance import Instance, InstanceError
 from tasking.io import load_instance
@@ -37,24 +38,8 @@ class _Parser(argparse.ArgumentParser):
         raise _InputError(message)
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not v > 0 or math.isinf(v):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text}")
-    return v
+_positive_int = integer(1)
+_positive_float = number(0.0, strict=True)
 
 
 def _horizons(text: str) -> list[int]:

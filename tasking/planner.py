@@ -35,7 +35,7 @@ from tasking.backends.base import Incumbent, SolverResult
 from tasking.command_log import CommandLog, Directives
 from tasking.commands import Command
 from tasking.instance import Instance
-from tasking.plan import ModelStats, Plan, Status, evaluate
+from tasking.plan import ModelStats, Plan, Status, evaluate, plan_from_routes
 
 __all__ = ["POLICIES", "PlanCallback", "PlanIncumbent", "Planner", "Prepared", "solve"]
 
@@ -354,18 +354,11 @@ def _plan_from(
         empty = {r.id: () for r in instance.robots}
         return Plan(routes=empty, explanation=explanation, **common)  # type: ignore[arg-type]
     routes = {r.id: tuple(instance.tasks[j].id for j in idx_routes[i]) for i, r in enumerate(instance.robots)}
-    ev = evaluate(instance, routes, horizon)
-    violated = _slack_violations(model, res.x)
-    return Plan(
-        routes=routes,
-        completion_times=ev.completion_times,
-        idle=ev.idle,
-        lateness=ev.lateness,
-        estimated_lateness=ev.estimated_lateness,
-        travel_cost=ev.travel_cost,
-        revenue=ev.revenue,
-        objective=res.objective - _slack_cost(model, res.x),
-        violated=violated,
+    plan = plan_from_routes(instance, routes, horizon)
+    return replace(
+        plan,
+        objective=res.objective - _slack_cost(model, res.x),  # the solver's, which validate checks
+        violated=_slack_violations(model, res.x),
         **common,  # type: ignore[arg-type]
     )
 

@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import Any
 
+from tasking.cli_types import integer, number
 from tasking.commands import Command, CommandError, commands_from_json
 from tasking.jsonfile import read_json
 from tasking.sim.world import SimError
@@ -32,34 +32,9 @@ from tasking.sim.world import SimError
 __all__ = ["add_parser", "run"]
 
 
-def _nonneg(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not v >= 0 or math.isinf(v):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return v
-
-
-def _pos_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return v
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return v
+_nonneg = number(0.0, strict=False)
+_pos_int = integer(1)
+_seed = integer(0)
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
