@@ -62,6 +62,9 @@ def mission_pair(inst: Instance, planner: Planner, p: int) -> dict[str, Any]:
         "calc_ratio_sup_over_auto": sup.calc_seconds / auto.calc_seconds
         if auto.calc_seconds
         else float("nan"),
+        # the first step is the same problem up to the one added row: the like-for-like solve time
+        "auto_step1_s": auto.steps[0].plan.build_seconds + auto.steps[0].plan.solve_seconds,
+        "sup_step1_s": sup.steps[0].plan.build_seconds + sup.steps[0].plan.solve_seconds,
         "hit_time_limit": limited,
         "wall_s": wall,
     }
@@ -90,10 +93,13 @@ def tendencies(rows: list[dict[str, Any]]) -> list[str]:
         faster = sum(r["sup_mission_time"] < r["auto_mission_time"] - 1e-6 for r in short)
         ratios = [r["calc_ratio_sup_over_auto"] for r in rs]
         less = sum(x < 1 for x in ratios)
+        first = [r["sup_step1_s"] / r["auto_step1_s"] for r in rs if r["auto_step1_s"] > 0]
         out.append(
             f"- {form}: supervised travel shorter at {better}/{len(short)} and mission shorter at "
             f"{faster}/{len(short)} of the short horizons p <= 4; supervised calculation time lower at "
-            f"{less}/{len(rs)} horizons (median ratio superv./auto {statistics.median(ratios):.3g})"
+            f"{less}/{len(rs)} horizons (median ratio superv./auto {statistics.median(ratios):.3g}); "
+            f"first step alone (one row more): lower at {sum(x < 1 for x in first)}/{len(first)}, "
+            f"median ratio {statistics.median(first):.3g}"
         )
     return out
 
@@ -151,6 +157,8 @@ def main() -> None:
         "auto_calc_s",
         "sup_calc_s",
         "calc_ratio_sup_over_auto",
+        "auto_step1_s",
+        "sup_step1_s",
         "hit_time_limit",
     ]
     lines = header(
