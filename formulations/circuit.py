@@ -132,6 +132,7 @@ equalities, not bounds), so any incumbent's objective is its plan's.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -1045,26 +1046,35 @@ def _structure(
 class _RouteSearch:
     """Local search over routes for solution hints (:func:`heuristic_routes`).
 
-    The moves respect the model's variable domains (possible moves, reachable
+    Moves: insert, drop, relocate and swap tasks (also against unscheduled
+    ones), reverse a segment, exchange two routes' tails, move a segment of
+    two or three tasks.  The moves respect the model's variable domains (possible moves, reachable
     tasks, arcs and visits fixed to zero or one by hard commands), the cap
     ``p`` and hard deadlines; tasks whose ``v`` is fixed to 1 are pursued
     with a large penalty until they are scheduled.  The objective is the
     library objective (:func:`route_objective`), evaluated route by route.
     """
 
-    def __init__(self, model: CircuitModel) -> None:
+    def __init__(self, model: CircuitModel, budget: int, deadline: float = math.inf) -> None:
+        self.budget = budget  # move evaluations left
+        self.deadline = deadline  # time.perf_counter() value
         d = model.data
         n, m = d.n, d.m
         self.n, self.m, self.p = n, m, d.horizon
+        lo, hi = _fixed_by_rows(model)
         ok = np.zeros((n, m + 1, m), dtype=bool)
         a0 = model.arc_start
-        live = model.x_hi[a0 : a0 + model.arc_robot.size] >= 1
+        live = hi[a0 : a0 + model.arc_robot.size] >= 1
         into = live & (model.arc_head > 0)
         ok[model.arc_robot[into], model.arc_tail[into], model.arc_head[into] - 1] = True
         y = model.col_block("y")
-        ok &= (model.x_hi[y.start : y.stop].reshape(n, m) >= 1)[:, None, :]
+        ok &= (hi[y.start : y.stop].reshape(n, m) >= 1)[:, None, :]
         v = model.col_block("v")
-        self.must = [j for j in range(m) if model.x_lo[v.start + j] >= 1]
+        must = lo[v.start : v.stop] >= 1
+        given: BoolArray = lo[y.start : y.stop].reshape(n, m) >= 1  # a task fixed to a robot is no other's
+        taken = np.asarray(given.any(axis=0), dtype=bool)
+        ok &= (~taken[None, :] | given)[:, None, :]
+        self.must = np.flatnonzero(must | taken).tolist()
         self.K = np.where(ok, d.K, np.inf).tolist()
         self.E = np.where(d.possible, d.E, 0.0).tolist()
         self.poss = d.possible
@@ -1119,7 +1129,7 @@ class _RouteSearch:
         return sum(c for c, _, _ in info) + self.extra(info, sched), info
 
     def descend(self, routes: list[list[int]]) -> tuple[list[list[int]], float]:
-        """First-improvement descent over insert, drop, relocate, swap and segment reversal.
+        """First-improvement descent over the moves of the class docstring.
 
         A move changes one or two routes; only those are re-evaluated.
         """
@@ -1130,6 +1140,10 @@ class _RouteSearch:
             improved = False
             base = sum(c for c, _, _ in info)
             for change in self._moves(routes):
+                self.budget -= 1
+                if self.budget < 0 or (self.budget % 1024 == 0 and time.perf_counter() > self.deadline):
+                    self.budget = -1
+                    return routes, best
                 val = base
                 new = {}
                 for i, r in change.items():
@@ -1192,9 +1206,56 @@ class _RouteSearch:
             for a in range(len(r)):
                 for b in range(a + 2, len(r) + 1):
                     yield {i: r[:a] + r[a:b][::-1] + r[b:]}
+        for i in range(n):  # exchange route tails (2-opt*)
+            r = routes[i]
+            for i2 in range(i + 1, n):
+                r2 = routes[i2]
+                for a in range(len(r) + 1):
+                    for b in range(len(r2) + 1):
+                        if (a, b) != (len(r), len(r2)) and a + len(r2) - b <= p and b + len(r) - a <= p:
+                            yield {i: r[:a] + r2[b:], i2: r2[:b] + r[a:]}
+        for i in range(n):  # move a segment of two or three tasks
+            r = routes[i]
+            for length in (2, 3):
+                for a in range(len(r) - length + 1):
+                    seg = r[a : a + length]
+                    rest = r[:a] + r[a + length :]
+                    for i2 in range(n):
+                        r2 = rest if i2 == i else routes[i2]
+                        if i2 != i and len(r2) + length > p:
+                            continue
+                        for k in range(len(r2) + 1):
+                            if i2 == i:
+                                if k != a:
+                                    yield {i: r2[:k] + seg + r2[k:]}
+                            else:
+                                yield {i: rest, i2: r2[:k] + seg + r2[k:]}
 
 
-def heuristic_routes(model: CircuitModel, *, seed: int = 0, kicks: int = 20) -> Routes:
+def _fixed_by_rows(model: CircuitModel) -> tuple[IntArray, IntArray]:
+    """Domains of ``x`` with hard one-entry requirement rows (forbid, exclude, assign) applied."""
+    lo, hi = model.x_lo.copy(), model.x_hi.copy()
+    lengths = np.diff(model.req_indptr)
+    for r in np.flatnonzero((lengths == 1) & (model.req_slack_col < 0)).tolist():
+        k = int(model.req_indptr[r])
+        col, coef = int(model.req_index[k]), int(model.req_coef[k])
+        if coef != 1 or model.x_scale[col] != 1:
+            continue
+        if math.isfinite(model.req_lo[r]):
+            lo[col] = max(lo[col], int(math.ceil(model.req_lo[r])))
+        if math.isfinite(model.req_hi[r]):
+            hi[col] = min(hi[col], int(math.floor(model.req_hi[r])))
+    return lo, hi
+
+
+def heuristic_routes(
+    model: CircuitModel,
+    *,
+    seed: int = 0,
+    kicks: int = 0,
+    budget: int = 200_000,
+    seconds: float | None = None,
+) -> Routes:
     """A good plan for ``model`` by iterated local search, for solution hints.
 
     Parameters
@@ -1204,7 +1265,12 @@ def heuristic_routes(model: CircuitModel, *, seed: int = 0, kicks: int = 20) -> 
     seed : int
         Seed of the perturbations (the result is deterministic).
     kicks : int
-        Perturbation rounds after the first descent.
+        Perturbation rounds after the first descent (each removes three
+        random tasks and descends again).
+    budget : int
+        Most move evaluations in all (a deterministic work limit).
+    seconds : float, optional
+        Wall-clock limit as well (the result then depends on the machine's speed).
 
     Returns
     -------
@@ -1212,10 +1278,13 @@ def heuristic_routes(model: CircuitModel, *, seed: int = 0, kicks: int = 20) -> 
         Routes per robot (possibly violating commands the search does not model,
         such as groups or slot limits; a hint need not be feasible).
     """
-    search = _RouteSearch(model)
+    limit = math.inf if seconds is None else time.perf_counter() + seconds
+    search = _RouteSearch(model, budget, limit)
     routes, best = search.descend([[] for _ in range(search.n)])
     rng = np.random.default_rng(seed)
     for _ in range(kicks):
+        if search.budget <= 0:
+            break
         trial = [list(r) for r in routes]
         sched = [(i, k) for i, r in enumerate(trial) for k in range(len(r))]
         if not sched:

@@ -100,7 +100,16 @@ from numpy.typing import NDArray
 
 from formulations.base import Routes
 from formulations.model import MilpModel, ModelBuilder, ProblemArrays
-from formulations.requirements import AssignReq, GroupReq, Requirement, apply_requirements
+from formulations.requirements import (
+    AssignReq,
+    ExcludeReq,
+    ForbidReq,
+    GroupReq,
+    Requirement,
+    apply_requirements,
+    dominant_tasks,
+    touched_tasks,
+)
 
 __all__ = ["ExactFormulation", "time_bounds"]
 
@@ -126,12 +135,24 @@ class ExactFormulation:
         ``"exact"``.
     symmetry_breaking : bool
         Add (X4) for robots with identical matrices.
+    dominance : bool
+        Fix ``v_b = 1`` for tasks some optimal plan schedules
+        (:func:`formulations.requirements.dominant_tasks`).
+    fix_columns : bool
+        Hard commands also fix the columns they rule out to zero (forbidden
+        visits, excluded moves, the other robots' and the later slots'
+        visits of an assigned task) and an assigned task's ``v`` to one;
+        their labelled rows stay, so they are still named.
     """
 
     name = "exact"
 
-    def __init__(self, *, symmetry_breaking: bool = True) -> None:
+    def __init__(
+        self, *, symmetry_breaking: bool = True, dominance: bool = True, fix_columns: bool = True
+    ) -> None:
         self.symmetry_breaking = symmetry_breaking
+        self.dominance = dominance
+        self.fix_columns = fix_columns
 
     def build(self, data: ProblemArrays, requirements: Sequence[Requirement] = ()) -> MilpModel:
         """Build the MILP for ``data`` (see the module docstring).
@@ -227,7 +248,14 @@ class ExactFormulation:
 
         force = any(isinstance(r, AssignReq) and r.deadline is not None for r in requirements)
         self._add_timing(mb, data, f1, fi, fb, arc_cols, arc_i, arc_a, arc_b, v, force)
-        return self.extend(data, mb.build(), requirements)
+        model = self.extend(data, mb.build(), requirements)
+        if self.dominance:
+            fix = dominant_tasks(data, requirements) & poss[:, 0, :].any(axis=0)
+            vb = model.col_block("v")
+            lo = model.col_lo.copy()
+            lo[vb.start : vb.stop] = np.maximum(lo[vb.start : vb.stop], fix)
+            model = replace(model, col_lo=lo)
+        return model
 
     def extend(self, data: ProblemArrays, model: MilpModel, requirements: Sequence[Requirement]) -> MilpModel:
         """Append supervisor requirements to a built model (:mod:`formulations.requirements`).
@@ -236,13 +264,19 @@ class ExactFormulation:
         exclude, or an assignment to some robots only) makes the symmetry
         breaking rows (X4) invalid, so they are freed (lower bound -inf).
         """
+        if requirements:  # new commands may undo dominance (requirements.dominant_tasks)
+            vb = model.col_block("v")
+            lo = model.col_lo.copy()
+            lo[vb.start : vb.stop][touched_tasks(requirements, data.m)] = 0.0
+            model = replace(model, col_lo=lo)
         if any(_asymmetric(r, data.n) for r in requirements):
             for b in model.row_blocks:
                 if b.name == "(X4)":
                     lo = model.row_lo.copy()
                     lo[b.start : b.stop] = -np.inf
                     model = replace(model, row_lo=lo)
-        return apply_requirements(model, requirements, _ExactIndex(data, model), data.n)
+        model = apply_requirements(model, requirements, _ExactIndex(data, model), data.n)
+        return _fix_columns(data, model, requirements) if self.fix_columns else model
 
     def _add_timing(
         self,
@@ -490,6 +524,33 @@ class ExactFormulation:
             for b in route:
                 x[vb.start + b] = 1.0
         return x
+
+
+def _fix_columns(data: ProblemArrays, model: MilpModel, requirements: Sequence[Requirement]) -> MilpModel:
+    """Fix the columns hard requirements rule out (``fix_columns`` in :class:`ExactFormulation`)."""
+    hard = [r for r in requirements if r.slack is None and isinstance(r, ForbidReq | ExcludeReq | AssignReq)]
+    if not hard:
+        return model
+    index = _ExactIndex(data, model)
+    lo, hi = model.col_lo.copy(), model.col_hi.copy()
+    n = data.n
+    for req in hard:
+        if isinstance(req, ForbidReq):
+            hi[index.visit(req.robots, req.tasks, None)[1]] = 0.0
+        elif isinstance(req, ExcludeReq):
+            hi[index.arc(req.robots, req.a, req.b)[1]] = 0.0
+        elif isinstance(req, AssignReq):
+            ok = np.zeros(hi.size, dtype=bool)
+            robots = np.array(req.robots, dtype=np.int64)
+            ok[index.visit(robots, np.full(robots.size, req.task), req.within_first)[1]] = True
+            every = np.arange(n, dtype=np.int64)
+            visits = index.visit(every, np.full(n, req.task), None)[1]
+            hi[visits[~ok[visits]]] = 0.0  # the assigned visits are the task's only ones
+            vb = model.col_block("v")
+            lo[vb.start + req.task] = max(lo[vb.start + req.task], 1.0)
+    clash = lo > hi  # an impossible command: leave its infeasibility to the labelled rows
+    lo[clash], hi[clash] = model.col_lo[clash], model.col_hi[clash]
+    return replace(model, col_lo=lo, col_hi=hi)
 
 
 def _asymmetric(req: Requirement, n: int) -> bool:

@@ -258,8 +258,10 @@ def dominant_tasks(
         elif isinstance(req, ExcludeReq):
             blocked[np.asarray(req.robots, dtype=np.int64), np.asarray(req.b, dtype=np.int64)] = True
     skip |= touched_tasks([r for r in requirements if isinstance(r, AssignReq)], m)
-    ends = np.ones((n, m + 1), dtype=bool) if reach is None else np.concatenate(
-        [np.ones((n, 1), dtype=bool), np.asarray(reach, dtype=bool)], axis=1
+    ends = (
+        np.ones((n, m + 1), dtype=bool)
+        if reach is None
+        else np.concatenate([np.ones((n, 1), dtype=bool), np.asarray(reach, dtype=bool)], axis=1)
     )
     with np.errstate(invalid="ignore"):
         wait = np.maximum(0.0, data.t_min[None, None, :] - data.t_now - data.E)
@@ -269,4 +271,5 @@ def dominant_tasks(
     cheap[:, 1:, :] |= np.eye(m, dtype=bool)[None]
     fine = cheap | ~ends[:, :, None]
     able = fine.all(axis=1) & ~blocked
-    return ~skip & (able.sum(axis=0) * p >= m)
+    out: NDArray[np.bool_] = ~skip & (able.sum(axis=0) * p >= m)
+    return out

@@ -322,3 +322,55 @@ def test_symmetry_breaking_gives_way_to_robot_specific_commands():
     model = Planner().build(inst, commands=cmds)
     x4 = next(b for b in model.row_blocks if b.name == "(X4)")
     assert np.all(np.isneginf(model.row_lo[x4.start : x4.stop]))
+
+
+@st.composite
+def rich_command_sets(draw: st.DrawFn):
+    """Revenues above every move cost (most tasks dominant), with hard commands that touch some."""
+    n_tasks = draw(st.integers(2, 4))
+    rng = np.random.default_rng(draw(st.integers(0, 10_000)))
+    robots = (Robot("a"), Robot("b"))
+    tasks = tuple(Task(f"t{k}", revenue=float(rng.integers(21, 40))) for k in range(n_tasks))
+    K = rng.uniform(1, 20, size=(2, n_tasks + 1, n_tasks)).round()
+    inst = Instance(robots=robots, tasks=tasks, costs=K, horizon=draw(st.integers(1, 3)))
+    ids = [t.id for t in tasks]
+    cmd = st.one_of(
+        st.builds(Assign, task=st.sampled_from(ids), robot=st.sampled_from(["a", "b", None])),
+        st.builds(
+            Forbid, robots=st.sampled_from([("a",), ("b",)]), tasks=st.sampled_from([(i,) for i in ids])
+        ),
+        st.builds(Interrupt, robot=st.sampled_from(["a", "b"])),
+        st.builds(Group, tasks=st.just(tuple(ids[:2])), min_tasks=st.sampled_from([1, 2])),
+        st.builds(ExcludeSequence, pairs=st.sampled_from([((ids[0], ids[1]),), ((ids[1], ids[0]),)])),
+    )
+    return inst, draw(st.lists(cmd, max_size=3))
+
+
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(rich_command_sets())
+def test_dominant_tasks_with_hard_commands_equal_brute_force(case):
+    """Fixing dominant tasks as scheduled (exact and circuit) keeps the optimum under commands."""
+    inst, cmds = case
+    backends = ["highs"]
+    try:
+        import ortools.sat.python.cp_model  # noqa: F401
+
+        backends.append("cpsat")
+    except ImportError:  # pragma: no cover - optional extra
+        pass
+    for backend in backends:
+        planner = Planner(backend=backend)
+        prep = planner.prepare(inst, cmds)
+        plan = planner.solve(inst, commands=cmds)
+        best = enumerate_best(
+            prep.instance, inst.horizon, lambda r, prep=prep: not prep.directives.violations(prep.instance, r)
+        )
+        if math.isinf(best):
+            assert plan.status is Status.INFEASIBLE or plan.refused
+            continue
+        if plan.refused:  # a conflict was refused: compare with the commands that were kept
+            continue
+        assert plan.status is Status.OPTIMAL, (backend, plan.message)
+        assert plan.objective == pytest.approx(best, abs=1e-5), backend
+        assert validate(prep.instance, plan) == []
+        assert prep.directives.violations(prep.instance, plan.routes) == []

@@ -418,3 +418,37 @@ def test_encode_decode_round_trip() -> None:
     x = form.encode(data, model, routes)
     assert form.decode(data, model, np.nan_to_num(x)) == routes
     assert math.isclose(res.objective, evaluate(inst, named(inst, routes), data.horizon).objective)
+
+
+# ---------------------------------------------------------------- hints and dominance
+
+
+def test_the_local_search_hint_is_a_valid_plan_that_respects_fixed_domains() -> None:
+    from formulations.circuit import heuristic_routes
+
+    inst = load_instance(ROOT / "instances" / "two_rooms.json")
+    data = inst.arrays(9)
+    model = CircuitFormulation().build(data)
+    v = model.col_block("v")
+    assert model.x_lo[v.start : v.stop].all()  # revenue 100 beats every move: every task is dominant
+    routes = heuristic_routes(model)
+    plan = evaluate(inst, named(inst, routes), 9)
+    assert plan.violations == ()
+    assert plan.objective == pytest.approx(-1717.93, abs=1e-6)  # the known optimum, as a hint
+    forbid = ForbidReq("forbid", robots=np.array([0, 1]), tasks=np.array([0, 9]))
+    model_f = CircuitFormulation().build(data, [forbid])
+    routes_f = heuristic_routes(model_f)
+    assert 0 not in routes_f[0] and 9 not in routes_f[1]
+    assert heuristic_routes(model_f, seed=3, kicks=2) == heuristic_routes(model_f, seed=3, kicks=2)
+
+
+def test_commands_undo_the_dominance_of_the_tasks_they_touch() -> None:
+    data = load_instance(ROOT / "instances" / "two_rooms.json").arrays(9)
+    form = CircuitFormulation()
+    v = form.build(data).col_block("v")
+    forbid = ForbidReq("forbid", robots=np.array([1]), tasks=np.array([4]))
+    for model in (form.build(data, [forbid]), form.extend(data, form.build(data), [forbid])):
+        fixed = model.x_lo[v.start : v.stop]
+        assert fixed[4] == 0 and fixed.sum() == data.m - 1  # 1 able robot x 9 slots < 18 tasks
+    res, routes, _ = solve_circuit(data, [forbid])
+    assert res.status is Status.OPTIMAL and routes is not None and 4 not in routes[1]

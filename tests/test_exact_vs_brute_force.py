@@ -307,3 +307,51 @@ def test_exact_plan_with_estimate_validates_at_default_tolerance() -> None:
     inst = estimate_tolerance_instance()
     plan = plan_for(inst)
     assert validate(inst, plan) == []
+
+
+# ---------------------------------------------------------------- dominance (tasks fixed as scheduled)
+
+
+@settings(PROPERTY, max_examples=120)
+@given(instances(impossible=False, revenue=(20, 40)))
+def test_fixing_dominant_tasks_keeps_the_brute_force_optimum(instance: Instance) -> None:
+    """Revenues above every move cost make most tasks dominant; both formulations fix them."""
+    from formulations.requirements import dominant_tasks
+
+    check_against_brute_force(instance)
+    pytest.importorskip("ortools.sat.python.cp_model")
+    plan = solve(instance, horizon=instance.horizon, backend="cpsat", options=OPTIONS)
+    best, _ = brute_force(instance, instance.horizon)
+    assert plan.status is Status.OPTIMAL and validate(instance, plan) == []
+    assert plan.objective == approx(best)
+    fixed = dominant_tasks(instance.arrays())
+    assert all(
+        t.id in {j for r in plan.routes.values() for j in r}
+        for t, f in zip(instance.tasks, fixed, strict=True)
+        if f
+    )
+
+
+def test_dominance_needs_enough_able_robots_and_no_estimates() -> None:
+    from formulations.requirements import ForbidReq, dominant_tasks
+
+    robots = (Robot("a"), Robot("b"))
+    tasks = tuple(Task(f"t{j}", revenue=30.0) for j in range(3))
+    K = np.full((2, 4, 3), 10.0)
+    inst = Instance(robots=robots, tasks=tasks, costs=K, horizon=2)
+    data = inst.arrays()
+    assert dominant_tasks(data).tolist() == [True, True, True]  # 2 robots x 2 slots >= 3 tasks
+    forbid_b0 = ForbidReq("f", robots=np.array([1]), tasks=np.array([0]))
+    assert dominant_tasks(data, [forbid_b0]).tolist() == [False, True, True]  # 1 x 2 < 3
+    assert dominant_tasks(inst.arrays(3), [forbid_b0]).tolist() == [True, True, True]  # 1 x 3 >= 3
+    K2 = K.copy()
+    K2[0, 2, 0] = 31.0  # robot a after t1 -> t0 costs more than t0 pays
+    assert dominant_tasks(Instance(robots=robots, tasks=tasks, costs=K2, horizon=2).arrays()).tolist() == [
+        False,
+        True,
+        True,
+    ]
+    late = Instance(
+        robots=robots, tasks=(*tasks[:2], Task("t2", revenue=30.0, t_max=5.0)), costs=K, horizon=2
+    )
+    assert not dominant_tasks(late.arrays()).any()  # estimates of unscheduled tasks depend on route ends

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from formulations.circuit import CircuitModel
+from formulations.circuit import CircuitFormulation, CircuitModel, heuristic_routes
 from formulations.model import MilpModel
 from tasking.backends.base import (
     CallbackGuard,
@@ -51,6 +51,8 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_PARAMETERS", "CpSatBackend", "CpSatModel", "to_cp_model"]
 
 _BOOL_BLOCKS = frozenset({"arc", "y", "v", "g", "ok"})
+_HINT_SHARE = 0.1  # most of a time limit spent on the hint's local search
+_HINT_KICKS = 8  # perturbation rounds of the hint's local search
 _CORE_SECONDS = 10.0  # budget of the infeasible-core search when the solve has no time limit
 
 
@@ -292,6 +294,10 @@ class CpSatBackend:
     parameters : dict, optional
         Extra CP-SAT parameters (``SatParameters`` field names), applied over
         :data:`DEFAULT_PARAMETERS` and before the :class:`SolveOptions`.
+    auto_hint : bool
+        Without a MIP start, hint the plan of a local search
+        (:func:`formulations.circuit.heuristic_routes`, seeded by
+        ``SolveOptions.seed``, so the solve stays reproducible).
 
     Attributes
     ----------
@@ -310,8 +316,9 @@ class CpSatBackend:
     )
     formulations = ("circuit",)
 
-    def __init__(self, parameters: dict[str, Any] | None = None) -> None:
+    def __init__(self, parameters: dict[str, Any] | None = None, *, auto_hint: bool = True) -> None:
         self.parameters = {**DEFAULT_PARAMETERS, **(parameters or {})}
+        self.auto_hint = auto_hint
 
     def solve(
         self,
@@ -339,6 +346,10 @@ class CpSatBackend:
         cm: CircuitModel = model  # narrowed, also inside the callback class
         try:
             built = to_cp_model(cm)
+            if start is None and self.auto_hint and cm.has_objective:
+                share = None if options.time_limit is None else _HINT_SHARE * options.time_limit
+                routes = heuristic_routes(cm, seed=int(options.seed), kicks=_HINT_KICKS, seconds=share)
+                start = CircuitFormulation().encode(cm.data, cm, routes)
             if start is not None:
                 _hint(built, cm, start)
         except Exception as exc:  # solver-side failure, reported not raised
