@@ -49,7 +49,7 @@ def greedy_plan(instance: Instance, horizon: int | None = None) -> dict[str, tup
             late = np.where(
                 np.isfinite(data.t_max)[None, :], np.maximum(done - data.t_max[None, :], 0.0), 0.0
             )
-        gain = cost + data.alpha_idle * (done - arrive) + data.alpha_late * late - data.revenue[None, :]
+            gain = cost + data.alpha_idle * (done - arrive) + data.alpha_late * late - data.revenue[None, :]
         ok = free[None, :] & (count < p)[:, None] & np.isfinite(gain)
         ok &= ~(data.hard_deadline[None, :] & (late > 1e-9))
         gain = np.where(ok, gain, np.inf)
