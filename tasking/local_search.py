@@ -1,0 +1,706 @@
+"""The library's own anytime planner for large instances: ruin-and-recreate LNS.
+
+:func:`anytime_plan` optimises the library objective (README "Objective")
+directly, with no model: travel + alpha_idle * idle + alpha_late * lateness
+- revenue, tasks optional, at most ``p`` tasks per robot, per-robot cost and
+time matrices (``inf`` = impossible), waits until ``t_min``, soft ``t_max``,
+hard deadlines, and the estimated lateness of unscheduled tasks with a finite
+``t_max``.
+
+Search
+------
+1. *Construction*: regret-2 insertion of every task into the empty plan (or
+   into the ``start`` routes), profitable insertions only.
+2. *Large neighbourhood search*: each iteration ruins part of the current
+   plan (random tasks, tasks related to a seed task by move cost, or strings
+   of consecutive tasks from routes near a seed: the SISR string removal;
+   now and then a large ruin of up to half the tasks) and recreates it by
+   regret-2 or greedy insertion, with random noise on the choice, of the
+   removed tasks and of every unscheduled one, so optional tasks enter and
+   leave the plan.  An insertion is made while it pays; in one iteration in
+   ten a random slack also admits slightly unprofitable ones (a task that
+   only pays together with a neighbour), and the unprofitable tasks are
+   dropped again afterwards.
+   Insertion costs are vectorized: for one route, every candidate task at
+   every position at once, with completion times propagated along the
+   shifted suffix (routes hold at most ``p`` tasks); the matrix of every
+   task into an unchanged route is cached, and after an insertion only that
+   route's column is recomputed.  The estimated lateness of unscheduled
+   tasks enters the insertion value of each candidate; every plan is scored
+   exactly as a whole.
+3. *Acceptance*: simulated annealing on the clock (the temperature falls
+   geometrically from a tenth of the mean move cost to a hundredth of that
+   over the time limit); after a long stagnation the search returns to the
+   best plan.
+4. At the end, an intra-route descent (or-opt of 1-3 tasks, 2-opt, swaps,
+   all candidate orders of a route scored at once) polishes the best plan.
+
+Supervisor commands are applied as the MILP sees them
+(:meth:`tasking.planner.Planner.prepare`): soft ones are in the prepared
+instance's costs; hard forbid/interrupt and exclude-sequence become
+impossible moves; a hard assignment makes its task mandatory on its robots,
+within its first slots and by its deadline.  Hard groups are not supported
+(:class:`UnsupportedCommandError`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tasking.command_log import CommandLog
+from tasking.commands import Command
+from tasking.instance import Instance
+from tasking.plan import Plan, Status, plan_from_routes
+
+__all__ = ["UnsupportedCommandError", "anytime_plan"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+_TOL = 1e-9
+_NOISE = (0.0, 0.0, 0.1, 0.3)
+# search parameters, chosen by measurement (bench/large_instances.py); module-level so that experiments
+# can vary them: initial temperature (x mean move cost), final/initial temperature, ruin size bounds,
+# intra-route polish on/off, chance of a large ruin, of a slack repair, stagnation restart (x m iterations)
+_TUNE = {
+    "t0": 0.1,
+    "tf": 0.01,
+    "qmax": 60.0,
+    "qfrac": 0.15,
+    "polish": 0.0,
+    "big": 0.05,
+    "slack": 0.1,
+    "restart": 20.0,
+}
+_INF = math.inf
+
+
+class UnsupportedCommandError(ValueError):
+    """A hard command the local search cannot honour (named in the message)."""
+
+
+@dataclass(frozen=True)
+class _Route:
+    """One robot's route with its cached schedule."""
+
+    tasks: tuple[int, ...]
+    done: tuple[float, ...]  # completion time of each task
+    pen: tuple[float, ...]  # alpha_idle * idle + alpha_late * lateness of each task
+    cost: float  # route's part of the objective (moves + penalties - revenue)
+    row: int  # configuration at the end (0 = start)
+    end: float  # completion time of the last task (t_now if empty)
+
+
+class _Problem:
+    """Index data of the prepared instance plus the hard commands."""
+
+    def __init__(self, instance: Instance, horizon: int | None, directives: object) -> None:
+        from tasking.command_log import Directives
+
+        assert isinstance(directives, Directives)
+        d = instance.arrays(horizon)
+        self.n, self.m, self.p = d.n, d.m, d.horizon
+        n, m = self.n, self.m
+        possible = d.possible
+        self.E_eval = np.where(possible, d.E, _INF)  # what the objective's estimate uses
+        self.ok_eval = possible
+        K = np.where(possible, d.K, _INF)
+        E = np.where(possible, d.E, _INF)
+        if directives.groups:
+            raise UnsupportedCommandError(
+                "anytime_plan does not support hard Group commands: "
+                + ", ".join(repr(g.label) for g in directives.groups)
+                + " (use tasking.planner.Planner, the exact mode)"
+            )
+        banned = np.array(directives.forbidden, dtype=np.bool_)  # (n, m)
+        self.hard_by = np.where(d.hard_deadline, d.t_max, _INF)
+        self.max_pos = np.full(m, self.p, dtype=np.int64)
+        self.mandatory = np.zeros(m, dtype=np.bool_)
+        for a in directives.assignments:
+            allowed = np.zeros(n, dtype=np.bool_)
+            allowed[list(a.robots)] = True
+            banned[~allowed, a.task] = True
+            self.mandatory[a.task] = True
+            if a.within_first is not None:
+                self.max_pos[a.task] = min(int(self.max_pos[a.task]), int(a.within_first))
+            if a.deadline is not None:
+                self.hard_by[a.task] = min(float(self.hard_by[a.task]), float(a.deadline))
+        K[:, :, :][np.broadcast_to(banned[:, None, :], K.shape)] = _INF
+        for e in directives.exclusions:
+            K[e.robots, e.a + 1, e.b] = _INF
+        E = np.where(np.isfinite(K), E, _INF)
+        self.K, self.E = K, E
+        self.rev = np.asarray(d.revenue, dtype=np.float64)
+        self.t_min, self.t_max = d.t_min, d.t_max
+        self.t_now = float(d.t_now)
+        self.a_idle, self.a_late = float(d.alpha_idle), float(d.alpha_late)
+        self.has_pos = bool((self.max_pos < self.p).any())
+        no_idle = self.a_idle == 0 or bool((d.t_min <= d.t_now).all())
+        no_late = self.a_late == 0 or not bool(np.isfinite(d.t_max).any())
+        self.timeless = no_idle and no_late and not bool(np.isfinite(self.hard_by).any())
+        self.est_tasks = np.isfinite(d.t_max) & (self.a_late > 0)
+        self.has_est = bool(self.est_tasks.any())
+        finite = K[np.isfinite(K)]
+        self.scale = float(np.median(finite)) if finite.size else 1.0
+        top = float(finite.max()) if finite.size else 1.0
+        self.big = 1e3 * (1.0 + top * self.p * n + float(self.rev.sum()))
+        # relatedness of tasks: cheapest move between them either way, over robots
+        if m:
+            D = K[:, 1:, :].min(axis=0) if n else np.zeros((m, m))  # inf where no robot moves
+            D = np.minimum(D, D.T)
+            np.fill_diagonal(D, 0.0)
+            self.near = np.argsort(D, axis=1, kind="stable")
+        else:
+            self.near = np.zeros((0, 0), dtype=np.int64)
+        self.all_tasks = np.arange(m, dtype=np.int64)
+        self._vec = (
+            self.t_min.tolist(),
+            self.t_max.tolist(),
+            self.hard_by.tolist(),
+            self.max_pos.tolist(),
+            self.rev.tolist(),
+        )
+        self._list_cache: dict[int, tuple[list[list[float]], list[list[float]]]] = {}
+        self._ins_cache: dict[tuple[int, tuple[int, ...]], FloatArray] = {}
+
+    # ------------------------------------------------------------------ routes
+    def route(self, i: int, tasks: Sequence[int]) -> _Route | None:
+        """Schedule ``tasks`` on robot ``i``; ``None`` if a hard rule breaks."""
+        if len(tasks) > self.p:
+            return None
+        if self.timeless:
+            return self._route_timeless(i, tasks)
+        Ki, Ei = self._lists(i)
+        t_min, t_max, hard_by, max_pos, rev = self._vec
+        row, t, cost = 0, self.t_now, 0.0
+        done: list[float] = []
+        pen: list[float] = []
+        for pos, j in enumerate(tasks):
+            k = Ki[row][j]
+            if k == _INF or pos >= max_pos[j]:
+                return None
+            arr = t + Ei[row][j]
+            fin = arr if arr > t_min[j] else t_min[j]
+            if fin > hard_by[j] + _TOL:
+                return None
+            late = fin - t_max[j] if fin > t_max[j] else 0.0
+            pj = self.a_idle * (fin - arr) + self.a_late * late
+            cost += k + pj - rev[j]
+            done.append(fin)
+            pen.append(pj)
+            row, t = j + 1, fin
+        return _Route(tuple(tasks), tuple(done), tuple(pen), cost, row, t)
+
+    def _route_timeless(self, i: int, tasks: Sequence[int]) -> _Route | None:
+        Ki, _ = self._lists(i)
+        max_pos, rev = self._vec[3], self._vec[4]
+        row, cost = 0, 0.0
+        for pos, j in enumerate(tasks):
+            k = Ki[row][j]
+            if k == _INF or pos >= max_pos[j]:
+                return None
+            cost += k - rev[j]
+            row = j + 1
+        return _Route(tuple(tasks), (), (), cost, row, self.t_now)
+
+    def _lists(self, i: int) -> tuple[list[list[float]], list[list[float]]]:
+        got = self._list_cache.get(i)
+        if got is None:
+            got = (self.K[i].tolist(), self.E[i].tolist())
+            self._list_cache[i] = got
+        return got
+
+    def full_costs(self, i: int, r: _Route) -> FloatArray:
+        """:meth:`insert_costs` of every task into route ``r`` of robot ``i`` (cached)."""
+        key = (i, r.tasks)
+        got = self._ins_cache.get(key)
+        if got is None:
+            if len(self._ins_cache) > 4000:
+                self._ins_cache.clear()
+            got = self.insert_costs(i, r, self.all_tasks)
+            self._ins_cache[key] = got
+        return got
+
+    def insert_costs(self, i: int, r: _Route, C: IntArray) -> FloatArray:
+        """Change of route ``i``'s cost when each task of ``C`` is inserted at each position.
+
+        Returns an array of shape ``(len(C), len(r.tasks) + 1)``; ``inf`` where infeasible.
+        """
+        tasks = r.tasks
+        L, q = len(tasks), C.size
+        if q == 0 or len(tasks) >= self.p:
+            return np.full((q, L + 1), _INF)
+        Ki = self.K[i]
+        nxt = np.array(tasks, dtype=np.int64)
+        prev = np.empty(L + 1, dtype=np.int64)
+        prev[0] = 0
+        prev[1:] = nxt + 1
+        d = Ki[prev[None, :], C[:, None]]  # (q, L+1) move into the candidate
+        if L:
+            d[:, :L] += Ki[C[:, None] + 1, nxt[None, :]] - Ki[prev[:-1], nxt][None, :]
+        d -= self.rev[C][:, None]
+        if self.has_pos:
+            ok = np.arange(L + 1)[None, :] < self.max_pos[C][:, None]
+            if L:
+                shift_ok = (np.arange(L) + 1) < self.max_pos[nxt]
+                suffix = np.flip(np.logical_and.accumulate(np.flip(shift_ok)))
+                ok &= np.append(suffix, True)[None, :]
+            d[~ok] = _INF
+        if not self.timeless:
+            ok = np.isfinite(d)
+            with np.errstate(invalid="ignore"):
+                self._time_terms(i, r, C, prev, d, ok)
+            ok &= np.isfinite(d)
+            d[~ok] = _INF
+        return np.asarray(d, dtype=np.float64)
+
+    def _time_terms(
+        self, i: int, r: _Route, C: IntArray, prev: IntArray, d: FloatArray, ok: BoolArray
+    ) -> None:
+        tasks, L = r.tasks, len(r.tasks)
+        Ei = self.E[i]
+        a_idle, a_late = self.a_idle, self.a_late
+        cprev = np.array([self.t_now, *r.done])
+        arr = cprev[None, :] + Ei[prev[None, :], C[:, None]]
+        done = np.maximum(arr, self.t_min[C][:, None])
+        tmax = self.t_max[C][:, None]
+        if a_idle:
+            d += a_idle * (done - arr)
+        if a_late:
+            d += a_late * np.maximum(done - tmax, 0.0)
+        ok &= done <= self.hard_by[C][:, None] + _TOL
+        if not L:
+            return
+        en = Ei[C[:, None] + 1, prev[None, 1:] - 1]  # (q, L) candidate -> next
+        t_min, t_max, hard_by = self._vec[0], self._vec[1], self._vec[2]
+        T = done
+        for s in range(L):
+            js = tasks[s]
+            if s:
+                step = Ei[tasks[s - 1] + 1, js]
+                A = T[:, : s + 1] + step
+                A[:, s] += en[:, s] - step
+            else:
+                A = T[:, :1] + en[:, :1]
+            dn = np.maximum(A, t_min[js])
+            old = r.done[s]
+            if s and (dn == old).all():
+                break  # the rest of the suffix keeps its schedule
+            extra = -r.pen[s]
+            if a_idle:
+                extra = extra + a_idle * (dn - A)
+            if a_late and t_max[js] != _INF:
+                extra = extra + a_late * np.maximum(dn - t_max[js], 0.0)
+            d[:, : s + 1] += extra
+            if hard_by[js] != _INF:
+                ok[:, : s + 1] &= dn <= hard_by[js] + _TOL
+            T[:, : s + 1] = dn
+
+    def polish(self, i: int, r: _Route) -> _Route:
+        """Intra-route descent: best or-opt (segments of 1-3), 2-opt or swap move until none improves."""
+        for _ in range(2 * self.p):
+            L = len(r.tasks)
+            if L < 2:
+                return r
+            perms = np.array(r.tasks, dtype=np.int64)[_templates(L)]
+            costs = self.route_costs(i, perms)
+            k = int(np.argmin(costs))
+            if not costs[k] < r.cost - 1e-7:
+                return r
+            new = self.route(i, perms[k].tolist())
+            if new is None or not new.cost < r.cost - 1e-7:  # pragma: no cover - rounding only
+                return r
+            r = new
+        return r
+
+    def drop_unprofitable(self, i: int, r: _Route) -> _Route:
+        """Remove, one at a time, the task whose removal lowers the route cost most."""
+        while r.tasks:
+            options = [self.route(i, r.tasks[:k] + r.tasks[k + 1 :]) for k in range(len(r.tasks))]
+            costs = [
+                o.cost if o is not None and not self.mandatory[j] else _INF
+                for o, j in zip(options, r.tasks, strict=True)
+            ]
+            k = int(np.argmin(costs))
+            if not costs[k] < r.cost - 1e-7:
+                return r
+            got = options[k]
+            assert got is not None
+            r = got
+        return r
+
+    def route_costs(self, i: int, perms: IntArray) -> FloatArray:
+        """Route cost of each row of ``perms`` on robot ``i`` (``inf`` if infeasible)."""
+        P, L = perms.shape
+        prev = np.empty_like(perms)
+        prev[:, 0] = 0
+        prev[:, 1:] = perms[:, :-1] + 1
+        cost = self.K[i][prev, perms].sum(axis=1) - self.rev[perms[0]].sum()
+        if self.has_pos:
+            cost[~(np.arange(L)[None, :] < self.max_pos[perms]).all(axis=1)] = _INF
+        if self.timeless:
+            return np.where(np.isfinite(cost), cost, _INF)
+        Ei = self.E[i]
+        t = np.full(P, self.t_now)
+        with np.errstate(invalid="ignore"):
+            for s in range(L):
+                js = perms[:, s]
+                arr = t + Ei[prev[:, s], js]
+                done = np.maximum(arr, self.t_min[js])
+                tm = self.t_max[js]
+                cost += self.a_idle * (done - arr) + self.a_late * np.where(done > tm, done - tm, 0.0)
+                cost[done > self.hard_by[js] + _TOL] = _INF
+                t = done
+        return np.where(np.isfinite(cost), cost, _INF)
+
+    # --------------------------------------------------------------- objective
+    def est_vector(self, routes: Sequence[_Route], scheduled: BoolArray) -> FloatArray:
+        """Estimated lateness charge of every task (0 for scheduled ones)."""
+        out = np.zeros(self.m)
+        J = np.flatnonzero(self.est_tasks & ~scheduled)
+        if J.size == 0:
+            return out
+        rows = np.array([r.row for r in routes], dtype=np.int64)
+        ends = np.array([r.end for r in routes])
+        ii = np.arange(self.n)
+        Ee = self.E_eval[ii, rows][:, J]
+        ok = self.ok_eval[ii, rows][:, J]
+        soon = np.where(ok, ends[:, None] + Ee, _INF).min(axis=0) if self.n else np.full(J.size, _INF)
+        late = np.where(np.isfinite(soon), np.maximum(soon - self.t_max[J], 0.0), 0.0)
+        out[J] = self.a_late * late
+        return out
+
+    def total(self, routes: Sequence[_Route]) -> tuple[float, int]:
+        """(objective incl. penalties, number of mandatory tasks left out)."""
+        scheduled = self.scheduled(routes)
+        missing = int((self.mandatory & ~scheduled).sum())
+        obj = sum(r.cost for r in routes) + float(self.est_vector(routes, scheduled).sum())
+        return obj + self.big * missing, missing
+
+    def scheduled(self, routes: Sequence[_Route]) -> BoolArray:
+        s = np.zeros(self.m, dtype=np.bool_)
+        for r in routes:
+            s[list(r.tasks)] = True
+        return s
+
+    # ------------------------------------------------------------------ repair
+    def repair(
+        self,
+        routes: list[_Route],
+        cand: IntArray,
+        rng: np.random.Generator,
+        regret: bool,
+        noise: float,
+        slack: float = 0.0,
+    ) -> list[_Route]:
+        """Insert candidates (regret-2 or greedy) while an insertion costs less than ``slack``."""
+        routes = list(routes)
+        q, n = cand.size, self.n
+        if q == 0 or n == 0:
+            return routes
+        bonus = self.big * self.mandatory[cand]
+        if self.has_est:
+            bonus = bonus + self.est_vector(routes, self.scheduled(routes))[cand]
+        M = np.full((q, n), _INF)
+        P = np.zeros((q, n), dtype=np.int64)
+        for i in range(n):
+            full = self.full_costs(i, routes[i])[cand]
+            P[:, i] = np.argmin(full, axis=1)
+            M[:, i] = full[np.arange(q), P[:, i]]
+        alive = np.ones(q, dtype=np.bool_)
+        jitter = np.exp(noise * rng.standard_normal(q)) if noise > 0 else None  # > 0
+        while True:
+            V = M - bonus[:, None]
+            best = V.min(axis=1)
+            usable = alive & (best < slack - _TOL)
+            if not usable.any():
+                break
+            if regret and n > 1:
+                part = np.partition(V, 1, axis=1)
+                second = np.where(np.isfinite(part[:, 1]), part[:, 1], 0.0)
+                score = second - best + 1e-9 * -best
+                if jitter is not None:
+                    score = score * jitter
+                k = int(np.argmax(np.where(usable, score, -_INF)))
+            else:
+                score = best if jitter is None else best * np.where(best < 0, jitter, 1.0 / jitter)
+                k = int(np.argmin(np.where(usable, score, _INF)))
+            i = int(np.argmin(V[k]))
+            j = int(cand[k])
+            pos = int(P[k, i])
+            tasks = routes[i].tasks
+            new = self.route(i, (*tasks[:pos], j, *tasks[pos:]))
+            alive[k] = False
+            M[k, :] = _INF
+            if new is None:  # numerical corner: skip this candidate here
+                continue
+            routes[i] = new
+            rest = np.flatnonzero(alive)
+            self._column(i, new, cand, M, P, rest)
+            if self.has_est and rest.size:
+                bonus[rest] = self.big * self.mandatory[cand[rest]] + self.est_vector(
+                    routes, self.scheduled(routes)
+                )[cand[rest]]
+        return routes
+
+    def _column(
+        self, i: int, r: _Route, cand: IntArray, M: FloatArray, P: IntArray, rows: IntArray
+    ) -> None:
+        if rows.size == 0:
+            return
+        mat = self.insert_costs(i, r, cand[rows])
+        P[rows, i] = np.argmin(mat, axis=1)
+        M[rows, i] = mat[np.arange(rows.size), P[rows, i]]
+
+
+_TEMPLATE_CACHE: dict[int, IntArray] = {}
+
+
+def _templates(L: int) -> IntArray:
+    """Index permutations of ``range(L)``: or-opt moves of 1-3 tasks, 2-opt reversals, swaps."""
+    got = _TEMPLATE_CACHE.get(L)
+    if got is not None:
+        return got
+    base = list(range(L))
+    rows: list[list[int]] = []
+    for sl in (1, 2, 3):
+        for a in range(L - sl + 1):
+            seg, rest = base[a : a + sl], base[:a] + base[a + sl :]
+            for b in range(len(rest) + 1):
+                if b != a:
+                    rows.append(rest[:b] + seg + rest[b:])
+    for a in range(L):
+        for b in range(a + 1, L):
+            rows.append(base[:a] + base[a : b + 1][::-1] + base[b + 1 :])
+            sw = list(base)
+            sw[a], sw[b] = sw[b], sw[a]
+            rows.append(sw)
+    arr = np.unique(np.array(rows, dtype=np.int64).reshape(-1, L), axis=0)
+    arr = arr[(arr != np.arange(L)).any(axis=1)]
+    _TEMPLATE_CACHE[L] = arr
+    return np.asarray(arr, dtype=np.int64)
+
+
+def _ruin(
+    pb: _Problem, routes: list[_Route], rng: np.random.Generator, q: int
+) -> tuple[list[_Route], list[int]]:
+    """Remove about ``q`` scheduled tasks; returns the routes and the removed tasks."""
+    where = {j: (i, k) for i, r in enumerate(routes) for k, j in enumerate(r.tasks)}
+    if not where:
+        return routes, []
+    sched = np.array(sorted(where), dtype=np.int64)
+    q = max(1, min(q, sched.size))
+    op = rng.integers(3)
+    drop: dict[int, set[int]] = {}
+    if op == 0:  # random tasks
+        for j in rng.choice(sched, size=q, replace=False):
+            drop.setdefault(where[int(j)][0], set()).add(int(j))
+    elif op == 1:  # tasks related to a seed
+        seed = int(rng.choice(sched))
+        count = 0
+        for j in pb.near[seed]:
+            if int(j) in where:
+                drop.setdefault(where[int(j)][0], set()).add(int(j))
+                count += 1
+                if count >= q:
+                    break
+    else:  # strings from routes near a seed (SISR)
+        seed = int(rng.choice(sched))
+        lmax = max(1, min(pb.p, 10))
+        count = 0
+        for j in pb.near[seed]:
+            jj = int(j)
+            if jj not in where or where[jj][0] in drop:
+                continue
+            i, k = where[jj]
+            L = len(routes[i].tasks)
+            ln = int(rng.integers(1, min(lmax, L) + 1))
+            lo = int(rng.integers(max(0, k - ln + 1), min(k, L - ln) + 1))
+            drop[i] = set(routes[i].tasks[lo : lo + ln])
+            count += ln
+            if count >= q:
+                break
+    out = list(routes)
+    removed: list[int] = []
+    for i, gone in drop.items():
+        keep = [j for j in routes[i].tasks if j not in gone]
+        r = pb.route(i, keep)
+        if r is None:  # without the triangle inequality a removal can delay a hard deadline
+            r = _feasible_prefix(pb, i, keep)
+        removed += [j for j in routes[i].tasks if j not in r.tasks]
+        out[i] = r
+    return out, removed
+
+
+def _feasible_prefix(pb: _Problem, i: int, tasks: Sequence[int]) -> _Route:
+    """The longest feasible prefix of ``tasks`` on robot ``i``."""
+    for cut in range(len(tasks), -1, -1):
+        r = pb.route(i, tasks[:cut])
+        if r is not None:
+            return r
+    raise AssertionError("the empty route is always feasible")  # pragma: no cover
+
+
+def anytime_plan(
+    instance: Instance,
+    horizon: int | None = None,
+    commands: CommandLog | Sequence[Command] | None = None,
+    *,
+    time_limit: float,
+    seed: int = 0,
+    start: Mapping[str, Sequence[str]] | None = None,
+    callback: Callable[[Plan], bool] | None = None,
+    clock: Callable[[], float] = time.perf_counter,
+) -> Plan:
+    """Plan a (large) instance with ruin-and-recreate LNS until ``time_limit``.
+
+    Parameters
+    ----------
+    instance : Instance
+        The problem.
+    horizon : int, optional
+        Most tasks per robot (default ``instance.horizon``).
+    commands : CommandLog or sequence of Command, optional
+        Supervisor commands, applied as :meth:`tasking.planner.Planner.prepare`
+        applies them for the MILP.
+    time_limit : float
+        Seconds (on ``clock``) to search; the construction always completes.
+    seed : int
+        Seed of the search's random generator.
+    start : mapping robot id -> task ids, optional
+        Initial routes.  Each route is kept up to its first task that breaks a
+        hard rule (impossible move, hard deadline, hard command); unknown ids
+        are dropped.  The result is never worse than the kept routes.
+    callback : callable, optional
+        Receives each improving plan (meeting every hard command); returning
+        ``True`` stops the search and that plan is returned.
+    clock : callable
+        Time source in seconds; inject a fake one for reproducible runs (the
+        search is a deterministic function of the seed and the clock values).
+
+    Returns
+    -------
+    Plan
+        Status ``FEASIBLE``, backend ``"lns"``, figures recomputed from the
+        routes on the prepared instance (:func:`tasking.plan.plan_from_routes`).
+
+    Raises
+    ------
+    UnsupportedCommandError
+        For a hard Group command.
+    ValueError
+        When ``time_limit`` is negative or no plan meeting the hard commands
+        was found (the unmet commands are named).
+    """
+    from tasking.planner import Planner
+
+    if not (isinstance(time_limit, int | float) and time_limit >= 0):
+        raise ValueError(f"time_limit must be a number >= 0, got {time_limit!r}")
+    t0 = clock()
+    prep = Planner().prepare(instance, commands)
+    inst = prep.instance
+    pb = _Problem(inst, horizon, prep.directives)
+    rng = np.random.default_rng(seed)
+    n, m = pb.n, pb.m
+
+    def routes_of(sol: Sequence[_Route]) -> dict[str, tuple[str, ...]]:
+        return {rb.id: tuple(inst.tasks[j].id for j in sol[i].tasks) for i, rb in enumerate(inst.robots)}
+
+    def to_plan(sol: Sequence[_Route], msg: str) -> Plan:
+        plan = plan_from_routes(
+            inst,
+            routes_of(sol),
+            pb.p,
+            status=Status.FEASIBLE,
+            backend="lns",
+            formulation="anytime",
+            solve_seconds=clock() - t0,
+            message=msg,
+        )
+        return replace(plan, lapsed=prep.directives.lapsed)
+
+    # --- initial routes: the start (feasible prefixes), then regret insertion
+    init: list[_Route] = []
+    used: set[int] = set()
+    for i, rb in enumerate(inst.robots):
+        ids = start.get(rb.id, ()) if start is not None else ()
+        idx = []
+        for tid in ids:
+            if tid in inst._index["tasks"]:
+                j = inst.task_index(tid)
+                if j not in used:
+                    idx.append(j)
+                    used.add(j)
+        r = _feasible_prefix(pb, i, idx[: pb.p])
+        used -= set(idx) - set(r.tasks)
+        init.append(r)
+    start_obj, start_missing = pb.total(init)
+    free = np.flatnonzero(~pb.scheduled(init)).astype(np.int64)
+    built = pb.repair(init, free, rng, regret=True, noise=0.0)
+    cur = built if pb.total(built)[0] <= start_obj else init
+    cur_obj, cur_missing = pb.total(cur)
+    best, best_obj, best_missing = cur, cur_obj, cur_missing
+    iterations = 0
+    stopped = False
+    if callback is not None and best_missing == 0:
+        stopped = bool(callback(to_plan(best, "construction")))
+
+    # --- LNS
+    last_gain = 0
+    moves = sum(len(r.tasks) for r in cur)
+    arc = (sum(r.cost for r in cur) + float(pb.rev[pb.scheduled(cur)].sum())) / max(1, moves)
+    T0 = _TUNE["t0"] * (arc if arc > 0 else pb.scale)
+    q_hi = max(2, min(int(_TUNE["qmax"]), int(_TUNE["qfrac"] * max(m, 1)) + 2))
+    while not stopped and m and n:
+        frac = (clock() - t0) / time_limit if time_limit > 0 else 1.0
+        if frac >= 1.0:
+            break
+        iterations += 1
+        temp = T0 * (_TUNE["tf"] ** frac)
+        if rng.random() < _TUNE["big"]:  # now and then a large ruin
+            q = int(rng.integers(2, max(3, int(0.5 * m), min(m, 10)) + 1))
+        else:
+            q = int(rng.integers(2, q_hi + 1))
+        if iterations - last_gain > _TUNE["restart"] * (1 + m):  # stagnation: back to the best plan
+            cur, cur_obj, cur_missing, last_gain = best, best_obj, best_missing, iterations
+        ruined, _ = _ruin(pb, cur, rng, q)
+        sched = pb.scheduled(ruined)
+        cand = np.flatnonzero(~sched).astype(np.int64)
+        regret = bool(rng.random() < 0.5)
+        slack = float(rng.exponential(arc)) if rng.random() < _TUNE["slack"] else 0.0
+        new = pb.repair(ruined, cand, rng, regret=regret, noise=float(rng.choice(_NOISE)), slack=slack)
+        if slack:
+            new = [r if r is cur[i] else pb.drop_unprofitable(i, r) for i, r in enumerate(new)]
+        if _TUNE["polish"]:
+            new = [r if r is cur[i] else pb.polish(i, r) for i, r in enumerate(new)]
+        new_obj, new_missing = pb.total(new)
+        worse = max(0.0, new_obj - cur_obj)
+        if new_obj < cur_obj - _TOL or rng.random() < math.exp(-worse / max(temp, 1e-12)):
+            cur, cur_obj, cur_missing = new, new_obj, new_missing
+            if cur_obj < best_obj - _TOL:
+                best, best_obj, best_missing, last_gain = cur, cur_obj, cur_missing, iterations
+                if callback is not None and best_missing == 0:
+                    stopped = bool(callback(to_plan(best, f"iteration {iterations}")))
+
+    if m and n and not stopped:  # last intra-route descent on the best plan, kept if the objective gains
+        polished = [pb.polish(i, r) for i, r in enumerate(best)]
+        pol_obj, pol_missing = pb.total(polished)
+        if pol_obj < best_obj - _TOL and pol_missing <= best_missing:
+            best, best_obj, best_missing = polished, pol_obj, pol_missing
+            if callback is not None and best_missing == 0 and not stopped:
+                stopped = bool(callback(to_plan(best, "final polish")))
+    if best_missing:
+        unmet = prep.directives.violations(inst, routes_of(best))
+        raise ValueError("anytime_plan found no plan meeting the hard commands: " + "; ".join(unmet))
+    plan = to_plan(best, f"lns: {iterations} iterations" + (", stopped by the callback" if stopped else ""))
+    problems = prep.directives.violations(inst, plan.routes)
+    if problems:  # pragma: no cover - the search only builds plans that meet them
+        raise AssertionError("anytime_plan broke hard commands: " + "; ".join(problems))
+    return plan

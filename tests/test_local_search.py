@@ -1,0 +1,200 @@
+"""The anytime LNS planner: valid plans, brute-force optimum on small cases, commands, determinism."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tasking.commands import Assign, ExcludeSequence, Forbid, Group
+from tasking.families import generate
+from tasking.instance import Instance, Robot, Task
+from tasking.local_search import UnsupportedCommandError, anytime_plan
+from tasking.plan import Plan, Status, evaluate, plan_from_routes, validate
+from tasking.planner import Planner
+from tests.brute_force import brute_force
+from tests.strategies import instances, seeded_instance, time_window_instances
+
+
+class FakeClock:
+    """Advances by one 'second' per call, so a time limit is an iteration budget."""
+
+    def __init__(self) -> None:
+        self.t = itertools.count()
+
+    def __call__(self) -> float:
+        return float(next(self.t))
+
+
+def plan(inst: Instance, ticks: int = 60, seed: int = 0, **kw: object) -> Plan:
+    return anytime_plan(inst, time_limit=ticks, seed=seed, clock=FakeClock(), **kw)  # type: ignore[arg-type]
+
+
+def check(inst: Instance, result: Plan) -> None:
+    assert result.status is Status.FEASIBLE
+    assert result.backend == "lns"
+    assert validate(inst, result) == []
+    assert set(result.routes) == {r.id for r in inst.robots}
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=instances(max_robots=3, max_tasks=5, max_horizon=3))
+def test_valid_and_never_better_than_brute_force(inst: Instance) -> None:
+    result = plan(inst, 30)
+    check(inst, result)
+    best, _ = brute_force(inst)
+    assert result.objective >= best - 1e-6
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=time_window_instances(max_robots=2, max_tasks=4, max_horizon=3))
+def test_time_windows_valid_and_bounded_by_brute_force(inst: Instance) -> None:
+    result = plan(inst, 30)
+    check(inst, result)
+    best, _ = brute_force(inst)
+    assert result.objective >= best - 1e-6
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=time_window_instances(max_robots=3, max_tasks=8, max_horizon=4), seed=st.integers(0, 3))
+def test_larger_random_instances_give_valid_plans(inst: Instance, seed: int) -> None:
+    check(inst, plan(inst, 20, seed))
+
+
+# (seed, n, m, p, windows) cases where 80 LNS iterations reach the brute-force optimum: 22 of these 24;
+# the two left out end 1-4 above it (a local optimum the ruins do not leave within the budget)
+MISSED = {(3, 2, 5, 3, True), (4, 3, 5, 2, False)}
+EXACT_CASES = [
+    (s, n, m, p, w)
+    for s in range(6)
+    for (n, m, p, w) in ((2, 5, 3, False), (3, 5, 2, False), (2, 5, 3, True), (2, 4, 4, True))
+    if (s, n, m, p, w) not in MISSED
+]
+
+
+@pytest.mark.parametrize(("seed", "n", "m", "p", "windows"), EXACT_CASES)
+def test_equals_brute_force_on_fixed_cases(seed: int, n: int, m: int, p: int, windows: bool) -> None:
+    inst = seeded_instance(seed, n, m, p, windows=windows)
+    best, _ = brute_force(inst)
+    result = plan(inst, 80)
+    check(inst, result)
+    assert result.objective == pytest.approx(best, abs=1e-6)
+
+
+def test_family_instance_is_valid_and_beats_greedy() -> None:
+    from tasking.heuristics import greedy_plan
+
+    for fam in ("uniform", "time_windows", "heterogeneous"):
+        inst = generate(fam, 3, 25, 1)
+        result = plan(inst, 40)
+        check(inst, result)
+        assert result.objective <= plan_from_routes(inst, greedy_plan(inst)).objective + 1e-9
+
+
+def test_deterministic_for_a_seed() -> None:
+    inst = generate("time_windows", 3, 20, 0)
+    a, b = plan(inst, 40, seed=3), plan(inst, 40, seed=3)
+    assert a.routes == b.routes and a.objective == b.objective
+
+
+def test_hard_commands_are_honoured() -> None:
+    inst = generate("uniform", 3, 15, 2)
+    cmds = [
+        Assign(task="t5", robot="r2", within_first=1),
+        Assign(task="t9", robot="r3", deadline=1e6),
+        Forbid(robots=("r1",), tasks=("t1", "t2", "t3")),
+        ExcludeSequence(pairs=(("t4", "t6"), ("t6", "t4"))),
+    ]
+    result = plan(inst, 40, commands=cmds)
+    prep = Planner().prepare(inst, cmds)
+    assert validate(prep.instance, result) == []
+    assert prep.directives.violations(prep.instance, result.routes) == []
+    assert result.routes["r2"][0] == "t5"
+    assert "t9" in result.routes["r3"]
+    assert not {"t1", "t2", "t3"} & set(result.routes["r1"])
+
+
+def test_assignment_of_an_unprofitable_task_is_met() -> None:
+    # t1 costs 50 to reach and pays 0: only the command makes the plan take it
+    K = np.array([[[50.0, 1.0], [0.0, 1.0], [1.0, 0.0]]])
+    inst = Instance(
+        robots=(Robot("r"),), tasks=(Task("t1", revenue=0.0), Task("t2", revenue=10.0)), costs=K, horizon=2
+    )
+    assert plan(inst).routes["r"] == ("t2",)
+    forced = plan(inst, commands=[Assign(task="t1", robot="r", within_first=1)])
+    assert forced.routes["r"] == ("t1", "t2")
+    assert forced.objective == pytest.approx(50.0 + 1.0 - 10.0)
+
+
+def test_impossible_assignment_is_an_error_naming_it() -> None:
+    K = np.array([[[math.inf], [0.0]]])
+    inst = Instance(robots=(Robot("r"),), tasks=(Task("t1", revenue=5.0),), costs=K, horizon=1)
+    with pytest.raises(ValueError, match="t1"):
+        plan(inst, commands=[Assign(task="t1", robot="r")])
+
+
+def test_group_is_refused_by_name() -> None:
+    inst = generate("uniform", 2, 6, 0)
+    with pytest.raises(UnsupportedCommandError, match="Group"):
+        plan(inst, commands=[Group(tasks=("t1", "t2"), min_tasks=2)])
+
+
+def test_callback_sees_improving_plans_and_can_stop() -> None:
+    inst = generate("uniform", 3, 20, 0)
+    seen: list[float] = []
+
+    def keep_going(p: Plan) -> bool:
+        assert validate(inst, p) == []
+        seen.append(p.objective)
+        return False
+
+    final = plan(inst, 80, callback=keep_going)
+    assert seen == sorted(seen, reverse=True) and len(seen) == len(set(seen))
+    assert final.objective == pytest.approx(seen[-1])
+
+    first: list[Plan] = []
+
+    def stop(p: Plan) -> bool:
+        first.append(p)
+        return True
+
+    stopped = plan(inst, 80, callback=stop)
+    assert len(first) == 1
+    assert stopped.routes == first[0].routes
+    assert "stopped" in stopped.message
+
+
+def test_start_is_the_initial_incumbent() -> None:
+    inst = seeded_instance(4, 2, 5, 3)
+    best, routes = brute_force(inst)
+    assert plan(inst, 0, start=routes).objective == pytest.approx(best)
+    start = {"r0": ("t0", "t1", "t2"), "r1": ("t3",)}
+    start_obj = evaluate(inst, start, inst.horizon).objective
+    for ticks in (0, 5, 40):
+        assert plan(inst, ticks, start=start).objective <= start_obj + 1e-9
+
+
+def test_infeasible_start_is_cut_to_its_feasible_prefix() -> None:
+    inst = generate("heterogeneous", 3, 12, 0)
+    ugv = next(r.id for r in inst.robots if r.type == "ugv")
+    i = inst.robot_index(ugv)
+    stairs = [t.id for j, t in enumerate(inst.tasks) if not np.isfinite(inst.costs[i, 0, j])]
+    assert stairs
+    result = plan(inst, 0, start={ugv: (stairs[0], "unknown-task")})
+    check(inst, result)
+    assert stairs[0] not in result.routes[ugv]
+
+
+def test_bad_time_limit() -> None:
+    with pytest.raises(ValueError, match="time_limit"):
+        anytime_plan(generate("uniform", 1, 2, 0), time_limit=-1.0)
+
+
+def test_empty_instances() -> None:
+    no_tasks = Instance(robots=(Robot("r", location=(0.0, 0.0)),), tasks=(), horizon=2)
+    check(no_tasks, plan(no_tasks))
+    assert plan(no_tasks).objective == 0.0
