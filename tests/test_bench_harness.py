@@ -251,7 +251,10 @@ def test_quality_ratio_definition() -> None:
     assert quality_ratio(50.0, 40.0) == pytest.approx(1.25)  # obj / ref for positive ref
     assert quality_ratio(-110.0, -100.0) == pytest.approx(0.9)  # better by 10 %: below 1 though negative
     assert quality_ratio(-90.0, -100.0) == pytest.approx(1.1)
-    assert quality_ratio(0.7, 0.5) == pytest.approx(1.2)  # |ref| < 1: scale 1
+    assert quality_ratio(0.7, 0.5) == pytest.approx(1.4)  # a positive reference: plain ratio
+    # with revenue R the costs to collect are compared: -9570 vs -9580 of R = 10000 is 430 / 420
+    assert quality_ratio(-9570.0, -9580.0, 10000.0) == pytest.approx(430.0 / 420.0)
+    assert quality_ratio(-9590.0, -9580.0, 10000.0) < 1.0
     assert quality_ratio(-3.0, 0.0) == pytest.approx(-2.0)
     assert quality_ratio(-100.0, -100.0) == 1.0
     assert math.isnan(quality_ratio(math.nan, 1.0))

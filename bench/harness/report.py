@@ -7,12 +7,15 @@ run:
   the baseline (< 1: faster).  When a solver did not prove optimality in
   every run, its time is its time limit, not its time to proof, so the
   ratio is shown as ``>=`` (the solver's) or ``<=`` (the baseline's).
-- quality ratio = ``1 + (obj - ref) / max(1, |ref|)`` with ``obj`` and
-  ``ref`` the median objectives (minimised) of the solver's and the
-  baseline's valid plans.  It equals ``obj / ref`` for a positive
-  reference >= 1 and stays meaningful for the negative objectives revenue
-  makes common: ``<= 1.00`` means at least as good as the baseline, ``0.9``
-  means better by 10 % of the reference's magnitude, whatever its sign.
+- quality ratio = ``(obj + R) / (ref + R)``, the ratio of the *costs to
+  collect*, with ``obj`` and ``ref`` the median objectives (minimised) of
+  the solver's and the baseline's valid plans and ``R`` the case's total
+  revenue.  ``obj + R`` = travel + penalties + the revenue of the tasks left
+  out is >= 0 for every plan, so ``<= 1.00`` means at least as good as the
+  baseline and ``0.9`` means 10 % cheaper, however large the revenue (a
+  ratio of the raw, revenue-dominated negative objectives would hide real
+  differences).  When the reference collects everything at no cost
+  (``ref + R <= 0``) it falls back to ``1 + (obj - ref) / max(1, |ref|)``.
 """
 
 from __future__ import annotations
@@ -33,10 +36,15 @@ from bench.harness.specs import Suite
 OURS = ("lns", "circuit/cpsat")
 
 
-def quality_ratio(objective: float, reference: float) -> float:
-    """``1 + (objective - reference) / max(1, |reference|)``: <= 1 is at least as good (minimising)."""
+def quality_ratio(objective: float, reference: float, revenue: float = 0.0) -> float:
+    """Cost-to-collect ratio ``(objective + revenue) / (reference + revenue)`` (module docstring).
+
+    <= 1 is at least as good (minimising).
+    """
     if not (math.isfinite(objective) and math.isfinite(reference)):
         return math.nan
+    if reference + revenue > 1e-9:
+        return (objective + revenue) / (reference + revenue)
     return 1.0 + (objective - reference) / max(1.0, abs(reference))
 
 
@@ -93,6 +101,7 @@ class Summary:
     time_ratio: float
     time_ratio_text: str
     quality_ratio: float
+    revenue_total: float = 0.0
 
     @property
     def all_proven(self) -> bool:
@@ -146,6 +155,7 @@ def summarize(rows: Sequence[Row], baseline: str | None) -> list[Summary]:
                 "obj_max": _max(r.objective for r in ok),
                 "bound_best": _max(r.bound for r in ran),
                 "ttb_median": _median(r.time_to_best for r in ok),
+                "revenue_total": rs[0].revenue_total,
             }
         )
     by_key = {(p["case"], p["solver"]): p for p in partial}
@@ -159,7 +169,7 @@ def summarize(rows: Sequence[Row], baseline: str | None) -> list[Summary]:
             proven = p["runs"] > 0 and p["proven"] == p["runs"]
             ref_proven = ref["runs"] > 0 and ref["proven"] == ref["runs"]
             text = _ratio_text(tr, proven, ref_proven)
-            qr = quality_ratio(p["obj_median"], ref["obj_median"])
+            qr = quality_ratio(p["obj_median"], ref["obj_median"], p["revenue_total"])
         out.append(Summary(**p, time_ratio=tr, time_ratio_text=text, quality_ratio=qr))
     return out
 
@@ -177,7 +187,7 @@ def quality_table(
             other = by_key.get((s.case, ref))
             if other is None:
                 continue
-            q = quality_ratio(s.obj_median, other.obj_median)
+            q = quality_ratio(s.obj_median, other.obj_median, s.revenue_total)
             cells.setdefault((s.family, s.size, s.solver, ref), []).append(q)
     out = []
     for (family, size, solver, ref), qs in cells.items():
@@ -524,8 +534,8 @@ def write(
         "it; objectives are over valid plans (lower is better). Time and quality ratios are against "
         f"the baseline on the same case in this run (`{suite.baseline or 'none'}`): time ratio = "
         "median seconds / the baseline's (`>=`: the solver did not prove optimality in every run, "
-        "`<=`: the baseline did not); quality ratio = 1 + (obj - ref) / max(1, |ref|) of the median "
-        "objectives, <= 1.00 means at least as good as the baseline even when objectives are negative.",
+        "`<=`: the baseline did not); quality ratio = (obj + R) / (ref + R) of the median objectives, "
+        "R the total revenue (costs to collect, >= 0): <= 1.00 means at least as good as the baseline.",
         "",
     ]
     lines += _summary_table(summary, suite.baseline)

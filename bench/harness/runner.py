@@ -62,6 +62,8 @@ class Row:
     problems, message : str
         Validation problems (``; `` separated) and the solver's message or
         the error.
+    revenue_total : float
+        Sum of the case's task revenues (for the cost-to-collect quality ratio).
     index : int
         Position in the suite expansion.
     """
@@ -92,6 +94,7 @@ class Row:
     problems: str
     message: str
     index: int
+    revenue_total: float = 0.0
 
     @property
     def has_plan(self) -> bool:
@@ -136,6 +139,7 @@ def run_job(job: Job) -> Row:
         horizon = instance.horizon
         commands = job.case.commands.build(instance) if job.case.commands else []
         fields |= {"n": instance.n, "m": instance.m, "horizon": horizon, "commands": len(commands)}
+        fields["revenue_total"] = float(sum(t.revenue for t in instance.tasks))
     except Exception as exc:  # a bad spec is a reported failure, not a crash of the sweep
         return Row(
             **fields, **empty, status=ERROR, message=_one_line(f"instance: {type(exc).__name__}: {exc}")
