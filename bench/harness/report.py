@@ -33,7 +33,7 @@ from bench._common import fmt, have_matplotlib, header, md_table, pyplot, versio
 from bench.harness.runner import ERROR, NOT_RUN, UNAVAILABLE, UNSUPPORTED, Row
 from bench.harness.specs import Suite
 
-OURS = ("lns", "circuit/cpsat")
+OURS = ("lns", "portfolio", "circuit/cpsat")
 
 
 def quality_ratio(objective: float, reference: float, revenue: float = 0.0) -> float:
@@ -274,7 +274,7 @@ def targets(suite: Suite, summary: Sequence[Summary]) -> list[str]:
                 f"{suite.time_limit:g} s (slowest proof {fmt(slowest)} s).**"
             )
     elif name == "large":
-        table = quality_table(summary, ("lns",), suite.references)
+        table = quality_table(summary, ("lns", "portfolio"), suite.references)
         if not table or all(not math.isfinite(t["median_ratio"]) for t in table):
             lines.append("**NOT MEASURED: no valid `lns` plan compared with a peer's (unavailable?).**")
         for t in table:
@@ -283,7 +283,8 @@ def targets(suite: Suite, summary: Sequence[Summary]) -> list[str]:
             if suite.quick:
                 verdict += " (quick sizes)"
             lines.append(
-                f"**{verdict}: {t['family']} {t['size']}: median quality ratio lns / {t['reference']} = "
+                f"**{verdict}: {t['family']} {t['size']}: median quality ratio "
+                f"{t['solver']} / {t['reference']} = "
                 f"{fmt_ratio(t['median_ratio'])} over {t['compared']} seeds (at least as good on "
                 f"{t['at_least_as_good']}).**"
             )

@@ -96,6 +96,7 @@ WARM_MODULES = {
     "ortools": ("tasking.peers", "ortools.constraint_solver.pywrapcp"),
     "pyvrp": ("tasking.peers", "pyvrp"),
     "lns": ("tasking.local_search",),
+    "tasking.portfolio:portfolio_plan": ("tasking.portfolio", "tasking.local_search", "pyvrp"),
 }
 """Modules imported before the clock starts, so a worker's first solve does not pay the import."""
 

@@ -281,6 +281,11 @@ def lns() -> SolverSpec:
     return SolverSpec("lns")
 
 
+def portfolio() -> SolverSpec:
+    """This library's portfolio: LNS and PyVRP side by side (:func:`tasking.portfolio.portfolio_plan`)."""
+    return SolverSpec("custom", name="tasking.portfolio:portfolio_plan", label="portfolio")
+
+
 def peer(name: str) -> SolverSpec:
     """A peer solver (``"ortools"`` or ``"pyvrp"``)."""
     return SolverSpec("peer", name=name)

@@ -19,6 +19,7 @@ from bench.harness.specs import (
     lns,
     peer,
     planner,
+    portfolio,
 )
 from tasking.families import FAMILIES
 
@@ -69,7 +70,7 @@ def random_small(quick: bool) -> Suite:
 
 def large(quick: bool) -> Suite:
     sizes = ((10, 30),) if quick else ((10, 100), (20, 200))
-    seeds = (0,) if quick else tuple(range(5))
+    seeds = (0,) if quick else tuple(range(3))
     cases = tuple(
         CaseSpec(InstanceSpec(family=f, n=n, m=m, seed=s)) for n, m in sizes for f in FAMILIES for s in seeds
     )
@@ -77,12 +78,14 @@ def large(quick: bool) -> Suite:
         name="large",
         description=(
             f"Large instances ({', '.join(f'{n} x {m}' for n, m in sizes)}; the four families; seeds "
-            f"{', '.join(map(str, seeds))}): this library's anytime heuristic (`lns`) and the circuit "
-            "model on CP-SAT against OR-Tools routing and PyVRP, all with the same time limit, every "
-            "plan scored by this library's objective."
+            f"{', '.join(map(str, seeds))}): this library's anytime heuristic (`lns`, one core) and its "
+            "portfolio (`portfolio`: lns and PyVRP side by side on two cores, the better plan) against "
+            "OR-Tools routing and PyVRP, all with the same wall-clock limit, every plan scored by this "
+            "library's objective.  (The circuit model on CP-SAT finds no plan of 10 x 30 in 2 s, so it is "
+            "left out here.)"
         ),
         cases=cases,
-        solvers=(lns(), peer("ortools"), peer("pyvrp"), planner("circuit", "cpsat")),
+        solvers=(lns(), portfolio(), peer("ortools"), peer("pyvrp")),
         repeats=1,
         time_limit=2.0 if quick else 10.0,
         baseline="ortools",

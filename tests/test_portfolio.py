@@ -1,0 +1,55 @@
+import pytest
+
+from tasking.commands import Forbid
+from tasking.families import generate
+from tasking.local_search import anytime_plan
+from tasking.plan import validate
+from tasking.planner import Planner
+from tasking.portfolio import portfolio_plan
+
+
+def counting_clock(step=0.01):
+    t = [0.0]
+
+    def tick() -> float:
+        t[0] += step
+        return t[0]
+
+    return tick
+
+
+def test_without_peers_it_is_the_lns_plan():
+    inst = generate("uniform", 3, 15, 1)
+    alone = anytime_plan(inst, time_limit=1.0, seed=2, clock=counting_clock())
+    port = portfolio_plan(inst, time_limit=1.0, seed=2, peers=(), clock=counting_clock())
+    assert port.routes == alone.routes and port.objective == pytest.approx(alone.objective)
+    assert port.backend == "portfolio" and port.formulation == "portfolio:lns"
+
+
+def test_best_member_wins_and_the_plan_validates():
+    pytest.importorskip("pyvrp")
+    inst = generate("heterogeneous", 3, 20, 0)
+    port = portfolio_plan(inst, time_limit=0.5, seed=0, peers=("pyvrp",), clock=counting_clock(0.002))
+    assert validate(inst, port) == []
+    assert "best of lns, pyvrp" in port.message
+    alone = anytime_plan(inst, time_limit=0.5, seed=0, clock=counting_clock(0.002))
+    assert port.objective <= alone.objective + 1e-9
+
+
+def test_hard_commands_hold_for_the_winner():
+    pytest.importorskip("pyvrp")
+    inst = generate("uniform", 3, 15, 3)
+    cmds = [Forbid(robots=("r1",), tasks=tuple(t.id for t in inst.tasks[:8]))]
+    port = portfolio_plan(inst, commands=cmds, time_limit=0.5, seed=1, clock=counting_clock(0.002))
+    prep = Planner().prepare(inst, cmds)
+    assert validate(prep.instance, port) == []
+    assert prep.directives.violations(prep.instance, port.routes) == []
+    assert not set(port.routes["r1"]) & {t.id for t in inst.tasks[:8]}
+
+
+def test_bad_arguments_name_the_parameter():
+    inst = generate("uniform", 2, 5, 0)
+    with pytest.raises(ValueError, match="time_limit"):
+        portfolio_plan(inst, time_limit=0)
+    with pytest.raises(ValueError, match="peers"):
+        portfolio_plan(inst, time_limit=1, peers=("gurobi",))
