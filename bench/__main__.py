@@ -4,7 +4,8 @@
 
     python -m bench list
     python -m bench run SUITE [--quick] [--repeats N] [--workers K] [--dask ADDRESS]
-                              [--time-limit S] [--baseline NAME] [--out DIR] [--no-progress]
+                              [--time-limit S] [--baseline NAME] [--solvers LABELS] [--out DIR]
+                              [--no-progress]
 
 Writes ``DIR/SUITE.md`` (``SUITE_quick.md`` with ``--quick``), ``SUITE.csv``
 (one row per solve), ``SUITE_summary.csv`` and ``SUITE.png``; ``DIR`` defaults
@@ -50,6 +51,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--time-limit", type=float, default=None, metavar="S", help="seconds per solve")
     run.add_argument("--baseline", default=None, metavar="NAME", help="solver label the ratios are against")
     run.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR", help="output directory")
+    run.add_argument(
+        "--solvers",
+        default=None,
+        metavar="LABELS",
+        help="comma-separated solver labels to keep (e.g. lns,pyvrp)",
+    )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
 
@@ -77,7 +84,12 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(f"--repeats: must be >= 1, got {args.repeats}")
     try:
         suite = get_suite(
-            args.suite, args.quick, repeats=args.repeats, time_limit=args.time_limit, baseline=args.baseline
+            args.suite,
+            args.quick,
+            repeats=args.repeats,
+            time_limit=args.time_limit,
+            baseline=args.baseline,
+            solvers=args.solvers.split(",") if args.solvers else None,
         )
     except SpecError as exc:
         return _fail(str(exc))

@@ -464,3 +464,15 @@ def test_large_and_commands_reports_from_hand_made_rows(tmp_path: Path) -> None:
     md = paths["md"].read_text(encoding="utf-8")
     assert "exact/highs: median time ratio with / without commands 0.25 over 1 instances" in md
     assert (tmp_path / "commands_quick_pairs.csv").exists()
+
+
+def test_solvers_filter_keeps_labels_and_moves_the_baseline() -> None:
+    from bench.harness.specs import SpecError
+    from bench.harness.suites import get_suite
+
+    s = get_suite("random_small", True, solvers=["circuit/cpsat"])
+    assert [sv.label for sv in s.solvers] == ["circuit/cpsat"] and s.baseline == "circuit/cpsat"
+    both = get_suite("large", True, solvers=["lns", "pyvrp"])
+    assert [sv.label for sv in both.solvers] == ["lns", "pyvrp"] and both.references == ("pyvrp",)
+    with pytest.raises(SpecError, match="solvers"):
+        get_suite("large", True, solvers=["gurobi"])

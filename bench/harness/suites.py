@@ -7,7 +7,7 @@ the same jobs in the same order.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from bench.harness.specs import (
@@ -186,8 +186,12 @@ def get_suite(
     repeats: int | None = None,
     time_limit: float | None = None,
     baseline: str | None = None,
+    solvers: Sequence[str] | None = None,
 ) -> Suite:
     """The suite ``name`` with the CLI overrides applied.
+
+    ``solvers`` keeps only the solvers with these labels (in the suite's
+    order); when the baseline is not among them, the first kept one is.
 
     Raises
     ------
@@ -205,4 +209,16 @@ def get_suite(
         changes["time_limit"] = time_limit
     if baseline is not None:
         changes["baseline"] = baseline
+    if solvers is not None:
+        labels = [sv.label for sv in suite.solvers]
+        unknown = [x for x in solvers if x not in labels]
+        if unknown or not solvers:
+            raise SpecError(
+                "solvers", f"unknown solver(s) {', '.join(unknown)}; the suite has {', '.join(labels)}"
+            )
+        keep = tuple(sv for sv in suite.solvers if sv.label in solvers)
+        changes["solvers"] = keep
+        if changes.get("baseline", suite.baseline) not in solvers:
+            changes["baseline"] = keep[0].label
+        changes["references"] = tuple(r for r in suite.references if r in solvers)
     return replace(suite, **changes) if changes else suite  # type: ignore[arg-type]
