@@ -101,6 +101,9 @@ def run(args: argparse.Namespace) -> int:
     until = sc.until if args.until is None else args.until
     if until <= 0:
         raise SimError("--until", "must be > 0")
+    common: dict[str, Any] = dict(
+        faults=sc.faults, config=sc.config, seed=seed, commands=commands, supervisors=supervisors, until=until
+    )
     if use_milp:
         limit = args.time_limit if args.time_limit is not None else spec.time_limit
         planner = Planner(
@@ -109,31 +112,11 @@ def run(args: argparse.Namespace) -> int:
             options=SolveOptions(time_limit=limit),
         )
         sync = spec.sync if args.sync is None else args.sync
-        res = run_sim(
-            sc.world,
-            planner=planner,
-            horizon=args.horizon or spec.horizon,
-            faults=sc.faults,
-            config=sc.config,
-            seed=seed,
-            commands=commands,
-            supervisors=supervisors,
-            until=until,
-            sync=sync,
-        )
+        res = run_sim(sc.world, planner=planner, horizon=args.horizon or spec.horizon, sync=sync, **common)
     else:
         if args.sync:
             raise SimError("--sync", "applies to the MILP planner (--horizon) only")
-        res = run_sim(
-            sc.world,
-            allocator=args.allocator or spec.allocator,
-            faults=sc.faults,
-            config=sc.config,
-            seed=seed,
-            commands=commands,
-            supervisors=supervisors,
-            until=until,
-        )
+        res = run_sim(sc.world, allocator=args.allocator or spec.allocator, **common)
     if args.events is not None:
         from tasking.events.replay import write_stream
 
