@@ -9,11 +9,12 @@ hard-command check first).  It uses one core per member: on a 2-core machine
 LNS + one peer.  A peer that is missing, fails or returns nothing valid is
 skipped and named in the plan's ``message``; the LNS result is always there.
 
-This is "peers used as warm starts" of issue 7 taken literally enough to
-matter: on the seeded 10 x 100 and 20 x 200 families the single-core LNS
-beats OR-Tools routing but trails PyVRP by 0–2 % after 10 s
-(``bench/results/large_instances.md``), while the portfolio is never worse
-than its members.  Its CPU time is that of all members.
+Measured (``python -m bench run large``, 10 s, 3 seeds, 2-vCPU machine): the
+single-core LNS beats OR-Tools routing in every family and size but trails
+PyVRP by 0–3 %; the portfolio's median ratio to PyVRP alone is 1.000–1.007,
+because its PyVRP member, sharing the machine with the LNS, gets through
+fewer iterations than PyVRP running alone.  The portfolio is never worse
+than its own members; its CPU time is that of all of them.
 """
 
 from __future__ import annotations
