@@ -427,11 +427,17 @@ def _callback_instance() -> tuple[Instance, int]:
     return load_instance(INSTANCES / f"{CALLBACK_CASE[0]}.json"), CALLBACK_CASE[1]
 
 
+def _plain_start(name: str, instance: Instance) -> dict[str, tuple[str, ...]] | None:
+    """An empty start for CP-SAT, whose automatic route hint finds this optimum as its first incumbent."""
+    return {r.id: () for r in instance.robots} if name == "cpsat" else None
+
+
 @pytest.mark.parametrize("name", backends(lambda c: c.callbacks))
 def test_callback_sees_improving_incumbents(name: str) -> None:
     instance, p = _callback_instance()
     seen: list[PlanIncumbent] = []
-    plan = Planner(backend=name, options=OPTIONS).solve(instance, p, callback=seen.append)
+    start = _plain_start(name, instance)
+    plan = Planner(backend=name, options=OPTIONS).solve(instance, p, callback=seen.append, start=start)
     assert plan.status is Status.OPTIMAL, plan.message
     check_plan(instance, plan)
     assert len(seen) >= 2, [i.objective for i in seen]
@@ -461,7 +467,9 @@ def test_callback_stop_returns_the_shown_incumbent(name: str, stop_at: int, pres
         return len(seen) == stop_at
 
     options = replace(OPTIONS, presolve_stats=presolve_stats)  # a stop may come during presolve
-    plan = Planner(backend=name, options=options).solve(instance, p, callback=stop)
+    plan = Planner(backend=name, options=options).solve(
+        instance, p, callback=stop, start=_plain_start(name, instance)
+    )
     assert len(seen) == stop_at, "the callback must not be called after it asked to stop"
     assert plan.status is Status.STOPPED, (plan.status, plan.message)
     check_plan(instance, plan)
@@ -479,7 +487,9 @@ def test_callback_exception_is_reported(name: str) -> None:
         if len(calls) == 2:
             raise RuntimeError("callback failed on purpose")
 
-    plan = Planner(backend=name, options=OPTIONS).solve(instance, p, callback=failing)
+    plan = Planner(backend=name, options=OPTIONS).solve(
+        instance, p, callback=failing, start=_plain_start(name, instance)
+    )
     assert len(calls) == 2, "a failing callback stops the reports"
     assert "RuntimeError: callback failed on purpose" in plan.message
     assert plan.status in (Status.STOPPED, Status.OPTIMAL), (plan.status, plan.message)
