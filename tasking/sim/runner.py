@@ -385,11 +385,8 @@ class _Mission:
             rid: ((tid,) if tid is not None else ()) for rid, tid in assignment.to_ids(rids, tids).items()
         }
         plan = plan_from_routes(inst, routes, 1, backend=self.allocator.name)
-        free = [i for i, r in enumerate(inst.robots) if r.id not in keep]
-        problems = tuple(validate(inst, plan))
-        broken = violations(assignment, pipe.directives, rids, tids)
-        # a hard assignment to a robot that is busy or down cannot hold now; everything else must
-        problems += tuple(v for v in broken if any(rids[i] in v for i in free) or "does not hold" not in v)
+        # hard commands that cannot hold now (e.g. an assignment to a busy robot) were refused above
+        problems = (*validate(inst, plan), *violations(assignment, pipe.directives, rids, tids))
         return routes, "allocated", assignment.total_cost(C), problems, pipe.refused
 
     def _milp(
@@ -404,9 +401,6 @@ class _Mission:
         return routes, plan.status.value, float(plan.objective), problems, tuple(plan.refused)
 
     # ------------------------------------------------------------------ loop
-
-    def work_left(self) -> bool:
-        return self.sim.busy()
 
     def next_time(self, until: float) -> float:
         t = min([until, self.sim.next_event_time(), *(s.next_time() for s in self.supervisors)])
