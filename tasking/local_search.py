@@ -25,15 +25,23 @@ Search
    every position at once, with completion times propagated along the
    shifted suffix (routes hold at most ``p`` tasks); the matrix of every
    task into an unchanged route is cached, and after an insertion only that
-   route's column is recomputed.  The estimated lateness of unscheduled
-   tasks enters the insertion value of each candidate; every plan is scored
-   exactly as a whole.
+   route's column is recomputed.  With time windows the shifted suffix is
+   propagated in closed form (max-plus: each suffix task completes at the
+   later of the delayed arrival and a per-route precomputed bound; the
+   suffix's idle time telescopes), all candidates and positions at once.
+   The estimated lateness of unscheduled tasks enters the insertion value of
+   each candidate; every plan is scored exactly as a whole.
 3. *Acceptance*: simulated annealing on the clock (the temperature falls
-   geometrically from a tenth of the mean move cost to a hundredth of that
-   over the time limit); after a long stagnation the search returns to the
-   best plan.
+   geometrically from three tenths of the mean move cost to a hundredth of
+   that over the time limit); after a long stagnation the search returns to
+   the best plan.
 4. At the end, an intra-route descent (or-opt of 1-3 tasks, 2-opt, swaps,
-   all candidate orders of a route scored at once) polishes the best plan.
+   all candidate orders of a route scored at once) polishes the best plan,
+   alternating with an inter-route relocation descent (every task to its
+   best slot in every other route, scored at once from the cached insertion
+   and removal costs) while they gain.  The relocation descent can also be
+   applied to each new best plan during the search (``_TUNE["reloc"]``, off:
+   it made the 10 s plans worse in measurement).
 
 Supervisor commands are applied as the MILP sees them
 (:meth:`tasking.planner.Planner.prepare`): soft ones are in the prepared
@@ -68,9 +76,10 @@ _TOL = 1e-9
 _NOISE = (0.0, 0.0, 0.1, 0.3)
 # search parameters, chosen by measurement (bench/large_instances.py); module-level so that experiments
 # can vary them: initial temperature (x mean move cost), final/initial temperature, ruin size bounds,
-# intra-route polish on/off, chance of a large ruin, of a slack repair, stagnation restart (x m iterations)
+# intra-route polish on/off, chance of a large ruin, of a slack repair, stagnation restart (x m iterations),
+# most inter-route relocations made on each new best plan during the search (0 = off)
 _TUNE = {
-    "t0": 0.1,
+    "t0": 0.3,
     "tf": 0.01,
     "qmax": 60.0,
     "qfrac": 0.15,
@@ -78,6 +87,7 @@ _TUNE = {
     "big": 0.05,
     "slack": 0.1,
     "restart": 20.0,
+    "reloc": 0.0,
 }
 _INF = math.inf
 
@@ -160,6 +170,8 @@ class _Problem:
         else:
             self.near = np.zeros((0, 0), dtype=np.int64)
         self.all_tasks = np.arange(m, dtype=np.int64)
+        self.late_ok = np.isfinite(self.t_max)
+        self.hard_ok = np.isfinite(self.hard_by)
         self._vec = (
             self.t_min.tolist(),
             self.t_max.tolist(),
@@ -169,6 +181,11 @@ class _Problem:
         )
         self._list_cache: dict[int, tuple[list[list[float]], list[list[float]]]] = {}
         self._ins_cache: dict[tuple[int, tuple[int, ...]], FloatArray] = {}
+        self._rem_cache: dict[tuple[int, tuple[int, ...]], FloatArray] = {}
+        self._suf_cache: dict[
+            tuple[int, tuple[int, ...]],
+            tuple[FloatArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray],
+        ] = {}
 
     # ------------------------------------------------------------------ routes
     def route(self, i: int, tasks: Sequence[int]) -> _Route | None:
@@ -264,7 +281,14 @@ class _Problem:
     def _time_terms(
         self, i: int, r: _Route, C: IntArray, prev: IntArray, d: FloatArray, ok: BoolArray
     ) -> None:
-        tasks, L = r.tasks, len(r.tasks)
+        """Add the idle/lateness change of inserting each task of ``C`` at each position; mark hard breaks.
+
+        The shifted suffix is propagated in closed form (max-plus): inserted before task ``c``, with
+        arrival ``A`` there, task ``s >= c`` completes at ``max(A + P[s] - P[c], W[c, s])`` (see
+        :meth:`_suffix`), and the suffix's idle time telescopes to its last completion minus ``A`` minus
+        its travel time.
+        """
+        L = len(r.tasks)
         Ei = self.E[i]
         a_idle, a_late = self.a_idle, self.a_late
         cprev = np.array([self.t_now, *r.done])
@@ -278,30 +302,48 @@ class _Problem:
         ok &= done <= self.hard_by[C][:, None] + _TOL
         if not L:
             return
-        en = Ei[C[:, None] + 1, prev[None, 1:] - 1]  # (q, L) candidate -> next
-        t_min, t_max, hard_by = self._vec[0], self._vec[1], self._vec[2]
-        T = done
-        for s in range(L):
-            js = tasks[s]
-            if s:
-                step = Ei[tasks[s - 1] + 1, js]
-                A = T[:, : s + 1] + step
-                A[:, s] += en[:, s] - step
-            else:
-                A = T[:, :1] + en[:, :1]
-            dn = np.maximum(A, t_min[js])
-            old = r.done[s]
-            if s and (dn == old).all():
-                break  # the rest of the suffix keeps its schedule
-            extra = -r.pen[s]
-            if a_idle:
-                extra = extra + a_idle * (dn - A)
-            if a_late and t_max[js] != _INF:
-                extra = extra + a_late * np.maximum(dn - t_max[js], 0.0)
-            d[:, : s + 1] += extra
-            if hard_by[js] != _INF:
-                ok[:, : s + 1] &= dn <= hard_by[js] + _TOL
-            T[:, : s + 1] = dn
+        P, Pm, W, late_cols, hard_cols, sufpen = self._suffix(i, r)
+        A = done[:, :L] + Ei[C[:, None] + 1, prev[None, 1:] - 1]  # (q, L) arrival at the shifted task
+        dn = np.maximum((A - P[None, :])[:, :, None] + Pm[None, :, :], W[None, :, :])  # (q, c, s)
+        extra = -sufpen[None, :]
+        if a_idle:
+            extra = extra + a_idle * (dn[:, :, L - 1] - A - (P[L - 1] - P)[None, :])
+        if a_late and late_cols.size:
+            cols = np.asarray(r.tasks, dtype=np.int64)[late_cols]
+            extra = extra + a_late * np.maximum(dn[:, :, late_cols] - self.t_max[cols], 0.0).sum(axis=2)
+        d[:, :L] += extra
+        if hard_cols.size:
+            cols = np.asarray(r.tasks, dtype=np.int64)[hard_cols]
+            ok[:, :L] &= (dn[:, :, hard_cols] <= self.hard_by[cols] + _TOL).all(axis=2)
+
+    def _suffix(
+        self, i: int, r: _Route
+    ) -> tuple[FloatArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray]:
+        """Schedule data of route ``r`` for :meth:`_time_terms` (cached).
+
+        ``P[s]``: travel time from task 0 to task ``s``; ``Pm[c, s] = P[s]`` and
+        ``W[c, s] = P[s] + max(t_min[k] - P[k], c <= k <= s)`` for ``s >= c``, ``-inf`` below the
+        diagonal; the positions with a finite ``t_max`` and with a hard deadline; ``sufpen[c]``: the
+        penalties of tasks ``c..L-1``.
+        """
+        key = (i, r.tasks)
+        got = self._suf_cache.get(key)
+        if got is None:
+            t = np.asarray(r.tasks, dtype=np.int64)
+            L = t.size
+            P = np.zeros(L)
+            if L > 1:
+                P[1:] = np.cumsum(self.E[i][t[:-1] + 1, t[1:]])
+            low = _lower(L)  # -inf below the diagonal, 0 elsewhere
+            W = P[None, :] + np.maximum.accumulate((self.t_min[t] - P)[None, :] + low, axis=1)
+            late_cols = np.flatnonzero(self.late_ok[t])
+            hard_cols = np.flatnonzero(self.hard_ok[t])
+            sufpen = np.cumsum(np.asarray(r.pen[::-1], dtype=np.float64))[::-1]
+            if len(self._suf_cache) > 4000:
+                self._suf_cache.clear()
+            got = (P, P[None, :] + low, W, late_cols, hard_cols, sufpen)
+            self._suf_cache[key] = got
+        return got
 
     def polish(self, i: int, r: _Route) -> _Route:
         """Intra-route descent: best or-opt (segments of 1-3), 2-opt or swap move until none improves."""
@@ -359,6 +401,79 @@ class _Problem:
                 cost[done > self.hard_by[js] + _TOL] = _INF
                 t = done
         return np.where(np.isfinite(cost), cost, _INF)
+
+    def removal_costs(self, i: int, r: _Route) -> FloatArray:
+        """Route cost of ``r`` on robot ``i`` without each of its tasks (``inf`` if infeasible; cached)."""
+        key = (i, r.tasks)
+        got = self._rem_cache.get(key)
+        if got is None:
+            L = len(r.tasks)
+            if L <= 1:
+                got = np.zeros(L)
+            else:
+                perms = np.array(r.tasks, dtype=np.int64)[_drops(L)]
+                got = self.route_costs(i, perms) + self.rev[perms[0]].sum() - self.rev[perms].sum(axis=1)
+            if len(self._rem_cache) > 4000:
+                self._rem_cache.clear()
+            self._rem_cache[key] = got
+        return got
+
+    def relocate(self, routes: Sequence[_Route], obj: float, max_moves: int) -> tuple[list[_Route], float]:
+        """Inter-route descent: move one task to its best slot in another route while the objective gains.
+
+        Every (task, target route) pair is scored at once from the cached insertion and removal costs;
+        the best move is made if the whole plan's objective (with the estimated lateness) falls.
+        Returns the routes and their objective.
+        """
+        out = list(routes)
+        n, m = self.n, self.m
+        if n < 2:
+            return out, obj
+        ar = np.arange(m)
+        skip: set[tuple[int, int]] = set()
+        for _ in range(max_moves):
+            F = np.empty((n, m))
+            Q = np.empty((n, m), dtype=np.int64)
+            for b in range(n):
+                fc = self.full_costs(b, out[b])
+                Q[b] = np.argmin(fc, axis=1)
+                F[b] = fc[ar, Q[b]]
+            val, move = -1e-7, None
+            for a in range(n):
+                r = out[a]
+                if not r.tasks:
+                    continue
+                t = np.array(r.tasks, dtype=np.int64)
+                D = (self.removal_costs(a, r) - r.cost)[:, None] + F[:, t].T  # (L, n)
+                D[:, a] = _INF
+                for k, b in skip:
+                    if k in r.tasks:
+                        D[r.tasks.index(k), b] = _INF
+                flat = int(np.argmin(D))
+                k, b = divmod(flat, n)
+                if D[k, b] < val:
+                    val, move = float(D[k, b]), (a, k, b)
+            if move is None:
+                break
+            a, k, b = move
+            j = out[a].tasks[k]
+            pos = int(Q[b, j])
+            ra = self.route(a, out[a].tasks[:k] + out[a].tasks[k + 1 :])
+            tb = out[b].tasks
+            rb = self.route(b, (*tb[:pos], j, *tb[pos:]))
+            if ra is None or rb is None:  # pragma: no cover - numerical corner only
+                skip.add((j, b))
+                continue
+            trial = list(out)
+            trial[a], trial[b] = ra, rb
+            t_obj = self.total(trial)[0]
+            if t_obj < obj - _TOL:
+                out, obj = trial, t_obj
+            else:  # the estimated lateness of unscheduled tasks outweighs the gain
+                skip.add((j, b))
+                if len(skip) > 3:
+                    break
+        return out, obj
 
     # --------------------------------------------------------------- objective
     def est_vector(self, routes: Sequence[_Route], scheduled: BoolArray) -> FloatArray:
@@ -486,6 +601,30 @@ def _templates(L: int) -> IntArray:
     arr = arr[(arr != np.arange(L)).any(axis=1)]
     _TEMPLATE_CACHE[L] = arr
     return np.asarray(arr, dtype=np.int64)
+
+
+_DROP_CACHE: dict[int, IntArray] = {}
+_LOWER_CACHE: dict[int, FloatArray] = {}
+
+
+def _lower(L: int) -> FloatArray:
+    """``(L, L)`` matrix: ``-inf`` below the diagonal, ``0`` on and above it."""
+    got = _LOWER_CACHE.get(L)
+    if got is None:
+        got = np.where(np.tri(L, k=-1, dtype=np.bool_), -_INF, 0.0)
+        _LOWER_CACHE[L] = got
+    return got
+
+
+
+def _drops(L: int) -> IntArray:
+    """Row ``k`` is ``range(L)`` without ``k``: shape ``(L, L - 1)``."""
+    got = _DROP_CACHE.get(L)
+    if got is None:
+        full = np.broadcast_to(np.arange(L), (L, L))
+        got = np.asarray(full[~np.eye(L, dtype=np.bool_)].reshape(L, L - 1), dtype=np.int64)
+        _DROP_CACHE[L] = got
+    return got
 
 
 def _ruin(
@@ -684,6 +823,8 @@ def anytime_plan(
         worse = max(0.0, new_obj - cur_obj)
         if new_obj < cur_obj - _TOL or rng.random() < math.exp(-worse / max(temp, 1e-12)):
             cur, cur_obj, cur_missing = new, new_obj, new_missing
+            if cur_obj < best_obj - _TOL and _TUNE["reloc"]:  # a new best: inter-route descent
+                cur, cur_obj = pb.relocate(cur, cur_obj, int(_TUNE["reloc"]))
             if cur_obj < best_obj - _TOL:
                 best, best_obj, best_missing, last_gain = cur, cur_obj, cur_missing, iterations
                 if callback is not None and best_missing == 0:
@@ -692,6 +833,15 @@ def anytime_plan(
     if m and n and not stopped:  # last intra-route descent on the best plan, kept if the objective gains
         polished = [pb.polish(i, r) for i, r in enumerate(best)]
         pol_obj, pol_missing = pb.total(polished)
+        for _ in range(20):  # alternate inter-route relocations and intra-route polish while they gain
+            moved, mv_obj = pb.relocate(polished, pol_obj, 10 * (m + n))
+            if not mv_obj < pol_obj - _TOL:
+                break
+            polished = [
+                r if r is moved_r else pb.polish(i, moved_r)
+                for i, (r, moved_r) in enumerate(zip(polished, moved, strict=True))
+            ]
+            pol_obj, pol_missing = pb.total(polished)
         if pol_obj < best_obj - _TOL and pol_missing <= best_missing:
             best, best_obj, best_missing = polished, pol_obj, pol_missing
             if callback is not None and best_missing == 0 and not stopped:

@@ -13,7 +13,14 @@ from hypothesis import strategies as st
 from tasking.commands import Assign, ExcludeSequence, Forbid, Group
 from tasking.families import generate
 from tasking.instance import Instance, Robot, Task
-from tasking.local_search import UnsupportedCommandError, anytime_plan
+from tasking.local_search import (
+    _TUNE,
+    UnsupportedCommandError,
+    _feasible_prefix,
+    _Problem,
+    _Route,
+    anytime_plan,
+)
 from tasking.plan import Plan, Status, evaluate, plan_from_routes, validate
 from tasking.planner import Planner
 from tests.brute_force import brute_force
@@ -198,3 +205,114 @@ def test_empty_instances() -> None:
     no_tasks = Instance(robots=(Robot("r", location=(0.0, 0.0)),), tasks=(), horizon=2)
     check(no_tasks, plan(no_tasks))
     assert plan(no_tasks).objective == 0.0
+
+
+def _problem(inst: Instance) -> _Problem:
+    prep = Planner().prepare(inst, None)
+    return _Problem(prep.instance, None, prep.directives)
+
+
+def _random_routes(pb: _Problem, rng: np.random.Generator) -> list[_Route]:
+    """A feasible random plan: each task on a random robot or left out, cut to feasible prefixes."""
+    lists: list[list[int]] = [[] for _ in range(pb.n)]
+    for j in rng.permutation(pb.m):
+        i = int(rng.integers(pb.n + 1))
+        if i < pb.n and len(lists[i]) < pb.p:
+            lists[i].append(int(j))
+    return [_feasible_prefix(pb, i, t) for i, t in enumerate(lists)]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=time_window_instances(max_robots=3, max_tasks=7, max_horizon=4), seed=st.integers(0, 5))
+def test_removal_costs_match_the_schedules(inst: Instance, seed: int) -> None:
+    pb = _problem(inst)
+    for i, r in enumerate(_random_routes(pb, np.random.default_rng(seed))):
+        got = pb.removal_costs(i, r)
+        assert got.shape == (len(r.tasks),)
+        for k in range(len(r.tasks)):
+            want = pb.route(i, r.tasks[:k] + r.tasks[k + 1 :])
+            assert got[k] == (pytest.approx(want.cost, abs=1e-7) if want is not None else math.inf)
+
+
+def _relocations(pb: _Problem, routes: list[_Route]) -> list[list[_Route]]:
+    """Every plan one inter-route relocation (any task, any other route, any position) away."""
+    out = []
+    for a, ra in enumerate(routes):
+        for k, j in enumerate(ra.tasks):
+            rest = pb.route(a, ra.tasks[:k] + ra.tasks[k + 1 :])
+            for b, rb in enumerate(routes):
+                if b == a or rest is None:
+                    continue
+                for pos in range(len(rb.tasks) + 1):
+                    moved = pb.route(b, (*rb.tasks[:pos], j, *rb.tasks[pos:]))
+                    if moved is not None:
+                        trial = list(routes)
+                        trial[a], trial[b] = rest, moved
+                        out.append(trial)
+    return out
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=instances(max_robots=3, max_tasks=7, max_horizon=4), seed=st.integers(0, 5))
+def test_relocate_reaches_a_relocation_local_optimum(inst: Instance, seed: int) -> None:
+    pb = _problem(inst)
+    start = _random_routes(pb, np.random.default_rng(seed))
+    obj0 = pb.total(start)[0]
+    routes, obj = pb.relocate(start, obj0, 1000)
+    assert obj <= obj0 + 1e-9
+    assert obj == pytest.approx(pb.total(routes)[0])
+    assert sorted(j for r in routes for j in r.tasks) == sorted(j for r in start for j in r.tasks)
+    for i, r in enumerate(routes):  # every route is its own exact schedule
+        again = pb.route(i, r.tasks)
+        assert again is not None and again.cost == pytest.approx(r.cost)
+    names = {rb.id: tuple(inst.tasks[j].id for j in routes[i].tasks) for i, rb in enumerate(inst.robots)}
+    assert validate(inst, plan_from_routes(inst, names, pb.p)) == []
+    assert evaluate(inst, names, pb.p).objective == pytest.approx(obj, abs=1e-6)
+    # no single relocation improves (instances without deadlines: no estimated lateness)
+    for trial in _relocations(pb, routes):
+        assert pb.total(trial)[0] >= obj - 1e-6
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=time_window_instances(max_robots=3, max_tasks=6, max_horizon=3), seed=st.integers(0, 5))
+def test_relocate_with_time_windows_never_worsens(inst: Instance, seed: int) -> None:
+    pb = _problem(inst)
+    start = _random_routes(pb, np.random.default_rng(seed))
+    obj0 = pb.total(start)[0]
+    routes, obj = pb.relocate(start, obj0, 1000)
+    assert obj <= obj0 + 1e-9
+    assert obj == pytest.approx(pb.total(routes)[0])
+    names = {rb.id: tuple(inst.tasks[j].id for j in routes[i].tasks) for i, rb in enumerate(inst.robots)}
+    assert validate(inst, plan_from_routes(inst, names, pb.p)) == []
+    assert evaluate(inst, names, pb.p).objective == pytest.approx(obj, abs=1e-6)
+
+
+@pytest.mark.parametrize("reloc", [0.0, 50.0])
+def test_relocation_in_the_search_is_valid_bounded_and_deterministic(
+    reloc: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(_TUNE, "reloc", reloc)
+    for s in range(4):
+        inst = seeded_instance(s, 2, 5, 3, windows=bool(s % 2))
+        best, _ = brute_force(inst)
+        result = plan(inst, 40, seed=s)
+        check(inst, result)
+        assert result.objective >= best - 1e-6
+    inst = generate("time_windows", 3, 20, 0)
+    a, b = plan(inst, 40, seed=3), plan(inst, 40, seed=3)
+    check(inst, a)
+    assert a.routes == b.routes and a.objective == b.objective
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(inst=time_window_instances(max_robots=2, max_tasks=7, max_horizon=5), seed=st.integers(0, 5))
+def test_insertion_costs_match_the_schedules(inst: Instance, seed: int) -> None:
+    # the closed-form suffix propagation equals scheduling every inserted route from scratch
+    pb = _problem(inst)
+    for i, r in enumerate(_random_routes(pb, np.random.default_rng(seed))):
+        got = pb.insert_costs(i, r, pb.all_tasks)
+        assert got.shape == (pb.m, len(r.tasks) + 1)
+        for j in set(range(pb.m)) - set(r.tasks):
+            for pos in range(len(r.tasks) + 1):
+                new = pb.route(i, (*r.tasks[:pos], j, *r.tasks[pos:]))
+                assert got[j, pos] == (pytest.approx(new.cost - r.cost, abs=1e-7) if new else math.inf)
