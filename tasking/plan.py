@@ -37,10 +37,18 @@ __all__ = [
     "Status",
     "evaluate",
     "plan_from_routes",
+    "relative_gap",
     "validate",
 ]
 
 _TOL = 1e-6
+
+
+def relative_gap(objective: float, bound: float) -> float:
+    """``|objective - bound| / max(1, |objective|)`` (``nan`` if either is unknown)."""
+    if not (math.isfinite(objective) and math.isfinite(bound)):
+        return math.nan
+    return abs(objective - bound) / max(1.0, abs(objective))
 
 
 class Status(enum.Enum):
@@ -363,14 +371,11 @@ def plan_from_routes(
     horizon : int, optional
         Most tasks per robot; default ``instance.horizon``.
     status, backend, formulation, solve_seconds, bound, message
-        Reported as given; the gap is derived from ``bound``.
+        Reported as given; the gap is :func:`relative_gap` of the objective and ``bound``.
     """
     p = instance.horizon if horizon is None else horizon
     full = {r.id: tuple(routes.get(r.id, ())) for r in instance.robots}
     ev = evaluate(instance, full, p)
-    gap = math.nan
-    if math.isfinite(bound) and math.isfinite(ev.objective):
-        gap = abs(ev.objective - bound) / max(1e-9, abs(ev.objective))
     return Plan(
         status=status,
         routes=full,
@@ -382,7 +387,7 @@ def plan_from_routes(
         revenue=ev.revenue,
         objective=ev.objective,
         bound=bound,
-        gap=gap,
+        gap=relative_gap(ev.objective, bound),
         horizon=p,
         formulation=formulation,
         backend=backend,

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formulations.model import MilpModel
-from tasking.plan import Status
+from tasking.plan import Status, relative_gap
 
 __all__ = [
     "Backend",
@@ -85,9 +85,8 @@ class SolverResult:
         Mapped status.
     x : ndarray or None
         Best solution vector (``None`` without a feasible one).
-    objective, bound, gap : float
-        Objective of ``x`` (offset included), best bound, relative gap
-        (``nan`` where unknown).
+    objective, bound : float
+        Objective of ``x`` (offset included) and best bound (``nan`` where unknown).
     solve_seconds : float
         Wall time inside the solver.
     message : str
@@ -109,7 +108,6 @@ class SolverResult:
     x: NDArray[np.float64] | None
     objective: float = math.nan
     bound: float = math.nan
-    gap: float = math.nan
     solve_seconds: float = 0.0
     message: str = ""
     presolved: tuple[int, int, int] | None = None
@@ -117,6 +115,11 @@ class SolverResult:
     iis_rows: tuple[int, ...] = ()
     incumbents: int = 0
     callback_error: str | None = None
+
+    @property
+    def gap(self) -> float:
+        """Relative gap of objective and bound (:func:`tasking.plan.relative_gap`)."""
+        return relative_gap(self.objective, self.bound)
 
 
 @dataclass(frozen=True)
@@ -209,13 +212,6 @@ def require_milp(model: Any, backend: str) -> MilpModel:
             f"backend {backend!r} solves MILP models (formulations exact, thesis), not {type(model).__name__}"
         )
     return model
-
-
-def relative_gap(objective: float, bound: float) -> float:
-    """``|objective - bound| / max(1, |objective|)`` (``nan`` if either is unknown)."""
-    if not (math.isfinite(objective) and math.isfinite(bound)):
-        return math.nan
-    return abs(objective - bound) / max(1.0, abs(objective))
 
 
 class Backend(Protocol):

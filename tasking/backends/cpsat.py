@@ -41,7 +41,6 @@ from tasking.backends.base import (
     IncumbentCallback,
     SolveOptions,
     SolverResult,
-    relative_gap,
 )
 from tasking.plan import Status
 
@@ -424,7 +423,6 @@ class CpSatBackend:
             x=x,
             objective=objective,
             bound=bound,
-            gap=relative_gap(objective, bound),
             solve_seconds=elapsed,
             message=message,
             nodes=int(solver.num_branches),

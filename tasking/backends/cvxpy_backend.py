@@ -48,7 +48,6 @@ from tasking.backends.base import (
     IncumbentCallback,
     SolveOptions,
     SolverResult,
-    relative_gap,
     require_milp,
 )
 from tasking.backends.scip import SCIP_FINAL, SCIP_LIMITS
@@ -68,7 +67,6 @@ def _empty_result(model: MilpModel) -> SolverResult:
         np.zeros(0) if ok else None,
         objective=model.offset if ok else math.nan,
         bound=model.offset if ok else math.nan,
-        gap=0.0 if ok else math.nan,
         message="empty model",
     )
 
@@ -192,7 +190,6 @@ class _CvxpyBackend:
             x=x,
             objective=objective,
             bound=bound,
-            gap=relative_gap(objective, bound),
             solve_seconds=elapsed,
             message=text,
             nodes=nodes,

@@ -19,7 +19,6 @@ from tasking.backends.base import (
     IncumbentCallback,
     SolveOptions,
     SolverResult,
-    relative_gap,
     require_milp,
 )
 from tasking.plan import Status
@@ -159,7 +158,6 @@ class HighsBackend:
                 np.zeros(0) if ok else None,
                 objective=model.offset if ok else math.nan,
                 bound=model.offset if ok else math.nan,
-                gap=0.0 if ok else math.nan,
                 message="empty model",
                 presolved=(0, 0, 0),
             )
@@ -248,7 +246,6 @@ class HighsBackend:
             x=x,
             objective=objective,
             bound=bound,
-            gap=relative_gap(objective, bound),
             solve_seconds=elapsed,
             message=message,
             presolved=presolved,

@@ -29,7 +29,6 @@ from tasking.backends.base import (
     IncumbentCallback,
     SolveOptions,
     SolverResult,
-    relative_gap,
     require_milp,
 )
 from tasking.plan import Status
@@ -264,7 +263,6 @@ class ScipBackend:
             x=x_val,
             objective=objective,
             bound=bound,
-            gap=relative_gap(objective, bound),
             solve_seconds=elapsed,
             message=message,
             presolved=presolved,
