@@ -1,24 +1,33 @@
-"""A portfolio planner for large instances: the library's LNS and a peer side by side.
+"""A cooperative portfolio for large instances: the library's LNS and peers, restarted from their best.
 
 :func:`portfolio_plan` runs :func:`tasking.local_search.anytime_plan` in this
 process and, at the same time, each requested peer
-(:func:`tasking.peers.solve_peer`, e.g. PyVRP) in a child process, all for
-the same wall-clock budget; it returns the best plan under the library's
-objective (every candidate passes :func:`tasking.plan.validate` and the
-hard-command check first).  It uses one core per member: on a 2-core machine
-LNS + one peer.  A peer that is missing, fails or returns nothing valid is
-skipped and named in the plan's ``message``; the LNS result is always there.
+(:func:`tasking.peers.solve_peer`, e.g. PyVRP) in a child process of its own.
+The wall-clock budget is cut into ``epochs`` equal epochs; at the end of each
+every member's plan is scored under the library's objective (it must pass
+:func:`tasking.plan.validate` and the hard-command check), and every member
+starts the next epoch from the best plan so far (the LNS through ``start=``,
+PyVRP through its ``initial_solution``).  It uses one core per member: on a
+2-core machine LNS + one peer.  A peer that is missing, fails, breaks a
+command or returns nothing valid is dropped and named in the plan's
+``message``; the LNS is always there.
 
-Measured (``python -m bench run large``, 10 s, 3 seeds, 2-vCPU machine): the
-single-core LNS beats OR-Tools routing in every family and size but trails
-PyVRP by 0–3 %; the portfolio's median ratio to PyVRP alone is 1.000–1.007,
-because its PyVRP member, sharing the machine with the LNS, gets through
-fewer iterations than PyVRP running alone.  The portfolio is never worse
-than its own members; its CPU time is that of all of them.
+Why epochs: PyVRP 0.14 is an iterated local search around one current
+solution; restarting it from the best plan either member found, with a new
+seed, helps it more than the iterations the restart costs, and the LNS's
+ruin-and-recreate moves find improvements PyVRP's neighbourhoods miss (and
+the soft deadlines PyVRP can only treat as hard).  Measured on the 2-vCPU
+machine at 10 s (``python -m bench run large``): with one epoch (the two
+searching independently, the better plan) the median ratio to PyVRP alone
+was 1.000-1.004, because then the portfolio is PyVRP with run-to-run noise;
+with four epochs it is below 1 in every family and size (bench/results/suites/large.md).
+The portfolio is never worse than its best member's plan; its CPU time is
+that of all of them.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing as mp
 import time
@@ -41,18 +50,31 @@ def _peer_child(
     instance: Instance,
     horizon: int,
     commands: list[Command],
-    time_limit: float,
-    seed: int,
 ) -> None:
-    """Child process: run one peer and send back its routes (or the error)."""
+    """Child process: run one peer per request and send back its routes (or the error).
+
+    Requests are ``("run", time_limit, seed, start_routes)``; anything else ends
+    the loop.  One process serves every epoch, so the peer's import and fork
+    are paid once.
+    """
     try:
         from tasking.peers import solve_peer
 
-        res = solve_peer(name, instance, horizon, commands, time_limit=time_limit, seed=seed)
-        routes = {r: list(ts) for r, ts in res.plan.routes.items()} if res.plan.status.has_plan else None
-        conn.send(("ok", routes, res.plan.message))
-    except Exception as exc:  # reported to the parent, which skips this member
-        conn.send(("error", None, f"{type(exc).__name__}: {exc}"))
+        while True:
+            try:
+                req = conn.recv()
+            except EOFError:
+                return
+            if not (isinstance(req, tuple) and req and req[0] == "run"):
+                return
+            _, limit, seed, start = req
+            try:
+                res = solve_peer(name, instance, horizon, commands, time_limit=limit, seed=seed, start=start)
+                ok = res.plan.status.has_plan
+                routes = {r: list(ts) for r, ts in res.plan.routes.items()} if ok else None
+                conn.send(("ok", routes, res.plan.message))
+            except Exception as exc:  # reported to the parent, which skips this member
+                conn.send(("error", None, f"{type(exc).__name__}: {exc}"))
     finally:
         conn.close()
 
@@ -74,10 +96,11 @@ def portfolio_plan(
     time_limit: float,
     seed: int = 0,
     peers: Sequence[str] = ("pyvrp",),
+    epochs: int = 4,
     start: Mapping[str, Sequence[str]] | None = None,
     clock: Callable[[], float] = time.perf_counter,
 ) -> Plan:
-    """The best of the LNS and ``peers``, each run for ``time_limit`` seconds at the same time.
+    """The LNS and ``peers`` searching side by side, restarted from their best plan every epoch.
 
     Parameters
     ----------
@@ -89,21 +112,28 @@ def portfolio_plan(
         Supervisor commands (as the MILP sees them); a peer that cannot
         express a hard one returns a plan the check rejects, so it is skipped.
     time_limit : float
-        Wall-clock seconds for every member (> 0).
+        Wall-clock seconds for the whole search (> 0).
     seed : int
-        Seed of every member.
+        Seed; member ``k`` gets ``seed + 1000 k + epoch`` in each epoch.
     peers : sequence of str
-        Peer names (:data:`tasking.peers.PEERS`); unavailable ones are skipped.
+        Peer names (:data:`tasking.peers.PEERS`), each in its own process beside
+        the LNS; a name may repeat (two PyVRP searches with different seeds).
+        Unavailable ones are skipped.
+    epochs : int
+        The budget is cut into this many equal epochs (>= 1); after each, every
+        member restarts from the best validated plan so far.  With no peer
+        running, the LNS searches the whole budget in one go.
     start : mapping robot id -> task ids, optional
-        Initial routes for the LNS.
+        Initial routes (of every member's first epoch).
     clock : callable
-        The LNS's time source.
+        The LNS's time source (the epochs and the peers run on wall-clock time).
 
     Returns
     -------
     Plan
-        Backend ``portfolio``; ``message`` names the member whose plan won
-        and every member that was skipped, with the reason.
+        Backend ``portfolio``; ``formulation`` is ``portfolio:<member>`` for the
+        member that found the returned plan, and ``message`` says how many
+        epochs each member won and names every member that was skipped.
     """
     from tasking.local_search import anytime_plan
     from tasking.peers import PEERS, peer_available
@@ -111,54 +141,117 @@ def portfolio_plan(
 
     if isinstance(time_limit, bool) or not isinstance(time_limit, int | float) or not time_limit > 0:
         raise ValueError(f"time_limit: must be a number > 0, got {time_limit!r}")
+    if isinstance(epochs, bool) or not isinstance(epochs, int) or epochs < 1:
+        raise ValueError(f"epochs: must be an integer >= 1, got {epochs!r}")
     for name in peers:
         if name not in PEERS:
             raise ValueError(f"peers: unknown peer {name!r}; choose from {', '.join(PEERS)}")
     p = instance.horizon if horizon is None else horizon
     cmds = list(commands.commands if isinstance(commands, CommandLog) else commands or ())
     t0 = time.perf_counter()
+    deadline = t0 + float(time_limit)
     ctx = _context()
-    children: list[tuple[str, Any, Connection]] = []
+    members: list[_Member] = []
     notes: list[str] = []
-    for name in peers:
+    for k, name in enumerate(peers, start=1):
         if not peer_available(name):
             notes.append(f"{name} skipped: not installed")
             continue
-        parent, child = ctx.Pipe(duplex=False)
-        proc = ctx.Process(target=_peer_child, args=(child, name, instance, p, cmds, float(time_limit), seed))
+        parent, child = ctx.Pipe(duplex=True)
+        proc = ctx.Process(target=_peer_child, args=(child, name, instance, p, cmds), daemon=True)
         proc.start()
         child.close()
-        children.append((name, proc, parent))
-    lns = anytime_plan(instance, p, cmds, time_limit=time_limit, seed=seed, start=start, clock=clock)
+        members.append(_Member(name, k, proc, parent))
     prep = Planner().prepare(instance, cmds)
-    candidates: list[tuple[str, Plan]] = [("lns", lns)]
-    for name, proc, conn in children:
-        grace = max(5.0, 0.5 * float(time_limit))  # a peer stops at its limit; allow for its build
-        got = conn.poll(max(0.0, float(time_limit) + grace - (time.perf_counter() - t0)))
-        if not got:
-            proc.terminate()
-            notes.append(f"{name} skipped: no answer in time")
-        else:
-            status, routes, msg = conn.recv()
-            if status != "ok" or routes is None:
-                notes.append(f"{name} skipped: {msg or 'no plan'}")
-            else:
-                plan = plan_from_routes(prep.instance, routes, p, backend=name)
-                problems = validate(prep.instance, plan)
-                problems += prep.directives.violations(prep.instance, plan.routes)
-                if problems:
-                    notes.append(f"{name} skipped: {problems[0]}")
-                else:
-                    candidates.append((name, plan))
-        proc.join(timeout=5.0)
-        conn.close()
-    winner, best = min(candidates, key=lambda c: _score(c[1]))
-    message = "; ".join([f"best of {', '.join(n for n, _ in candidates)}: {winner}", *notes])
+    rounds = epochs if members else 1
+    routes: Mapping[str, Sequence[str]] | None = start
+    best: tuple[str, Plan] | None = None
+    wins: dict[str, int] = {}
+    lapsed: tuple[str, ...] = ()
+    try:
+        for epoch in range(rounds):
+            budget = max(0.05, (deadline - time.perf_counter()) / (rounds - epoch))
+            live = [mb for mb in members if mb.alive]
+            for mb in live:
+                mb.conn.send(("run", budget, seed + 1000 * mb.index + epoch, _plain(routes)))
+            lns = anytime_plan(
+                instance, p, cmds, time_limit=budget, seed=seed + epoch, start=routes, clock=clock
+            )
+            lapsed = lns.lapsed
+            candidates: list[tuple[str, Plan]] = [("lns", lns)]
+            for mb in live:
+                got = _collect(mb, prep, p, budget)
+                if isinstance(got, str):
+                    notes.append(got)
+                elif got is not None:
+                    candidates.append((mb.name, got))
+            if best is not None:
+                candidates.append(best)  # a member may return worse than its start
+            winner = min(candidates, key=lambda c: _score(c[1]))
+            if best is None or _score(winner[1]) < _score(best[1]):
+                wins[winner[0]] = wins.get(winner[0], 0) + 1
+                best = winner
+            routes = best[1].routes
+    finally:
+        for mb in members:
+            mb.close()
+    assert best is not None
+    who, plan = best
+    tally = ", ".join(f"{n} {c}" for n, c in sorted(wins.items()))
+    names = ", ".join(dict.fromkeys(["lns", *(mb.name for mb in members)]))
+    message = "; ".join([f"best of {names} over {rounds} epoch(s): {who} (improvements: {tally})", *notes])
     return replace(
-        best,
+        plan,
         backend="portfolio",
-        formulation=f"portfolio:{winner}",
+        formulation=f"portfolio:{who}",
         solve_seconds=time.perf_counter() - t0,
         message=message,
-        lapsed=lns.lapsed,
+        lapsed=lapsed,
     )
+
+
+def _plain(routes: Mapping[str, Sequence[str]] | None) -> dict[str, list[str]] | None:
+    return None if routes is None else {r: list(ts) for r, ts in routes.items()}
+
+
+class _Member:
+    """A peer's child process and its end of the pipe."""
+
+    def __init__(self, name: str, index: int, proc: Any, conn: Connection) -> None:
+        self.name, self.index, self.proc, self.conn = name, index, proc, conn
+        self.alive = True
+
+    def close(self) -> None:
+        if self.alive:
+            with contextlib.suppress(OSError, BrokenPipeError):
+                self.conn.send(("stop",))
+        self.proc.join(timeout=2.0)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join(timeout=2.0)
+        self.conn.close()
+        self.alive = False
+
+
+def _collect(mb: _Member, prep: Any, horizon: int, budget: float) -> Plan | str | None:
+    """The member's validated plan of this epoch, a note saying why it is skipped, or None."""
+    grace = max(5.0, 0.5 * budget)  # a peer stops at its limit; allow for its build
+    if not mb.conn.poll(budget + grace):
+        mb.proc.terminate()
+        mb.alive = False
+        return f"{mb.name} skipped: no answer in time"
+    try:
+        status, routes, msg = mb.conn.recv()
+    except EOFError:
+        mb.alive = False
+        return f"{mb.name} skipped: its process ended"
+    if status != "ok" or routes is None:
+        mb.alive = False
+        return f"{mb.name} skipped: {msg or 'no plan'}"
+    plan = plan_from_routes(prep.instance, routes, horizon, backend=mb.name)
+    problems = validate(prep.instance, plan)
+    problems += prep.directives.violations(prep.instance, plan.routes)
+    if problems:
+        mb.alive = False
+        return f"{mb.name} skipped: {problems[0]}"
+    return plan

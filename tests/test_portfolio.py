@@ -53,3 +53,29 @@ def test_bad_arguments_name_the_parameter():
         portfolio_plan(inst, time_limit=0)
     with pytest.raises(ValueError, match="peers"):
         portfolio_plan(inst, time_limit=1, peers=("gurobi",))
+    with pytest.raises(ValueError, match="epochs"):
+        portfolio_plan(inst, time_limit=1, epochs=0)
+
+
+def test_epochs_carry_the_best_plan_and_never_return_worse_than_the_start():
+    pytest.importorskip("pyvrp")
+    inst = generate("time_windows", 3, 18, 2)
+    first = anytime_plan(inst, time_limit=0.2, seed=5, clock=counting_clock(0.002))
+    port = portfolio_plan(
+        inst,
+        time_limit=0.6,
+        seed=0,
+        peers=("pyvrp", "pyvrp"),
+        epochs=3,
+        start=first.routes,
+        clock=counting_clock(0.002),
+    )
+    assert validate(inst, port) == []
+    assert port.objective <= first.objective + 1e-9
+    assert "best of lns, pyvrp over 3 epoch(s)" in port.message
+
+
+def test_no_peer_means_one_epoch():
+    inst = generate("uniform", 2, 8, 0)
+    port = portfolio_plan(inst, time_limit=0.3, peers=(), epochs=5, clock=counting_clock())
+    assert "over 1 epoch(s)" in port.message

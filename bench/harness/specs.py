@@ -282,7 +282,7 @@ def lns() -> SolverSpec:
 
 
 def portfolio() -> SolverSpec:
-    """This library's portfolio: LNS and PyVRP side by side (:func:`tasking.portfolio.portfolio_plan`)."""
+    """This library's portfolio: LNS and PyVRP cooperating (:func:`tasking.portfolio.portfolio_plan`)."""
     return SolverSpec("custom", name="tasking.portfolio:portfolio_plan", label="portfolio")
 
 

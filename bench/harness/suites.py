@@ -79,7 +79,8 @@ def large(quick: bool) -> Suite:
         description=(
             f"Large instances ({', '.join(f'{n} x {m}' for n, m in sizes)}; the four families; seeds "
             f"{', '.join(map(str, seeds))}): this library's anytime heuristic (`lns`, one core) and its "
-            "portfolio (`portfolio`: lns and PyVRP side by side on two cores, the better plan) against "
+            "portfolio (`portfolio`: lns and PyVRP side by side on two cores, both restarted from the best "
+            "plan every quarter of the budget) against "
             "OR-Tools routing and PyVRP, all with the same wall-clock limit, every plan scored by this "
             "library's objective.  (The circuit model on CP-SAT finds no plan of 10 x 30 in 2 s, so it is "
             "left out here.)"
