@@ -40,6 +40,10 @@ class _Parser(argparse.ArgumentParser):
 
 _positive_int = integer(1)
 _positive_float = number(0.0, strict=True)
+_seed = integer(0)
+
+ANYTIME_METHODS = ("portfolio", "lns", "ortools", "pyvrp")
+"""Planners of ``tasking anytime``: this library's two and the peers (:data:`tasking.peers.PEERS`)."""
 
 
 def _horizons(text: str) -> list[int]:
@@ -146,6 +150,30 @@ def _parser() -> _Parser:
     st.add_argument("--formulation", default="thesis", choices=FORMULATION_NAMES)
     st.add_argument("--backend", default="highs", choices=sorted(BACKENDS))
     st.add_argument("--json", action="store_true")
+
+    an = sub.add_parser(
+        "anytime", help="plan a large instance with the anytime heuristic, the portfolio or a peer"
+    )
+    an.add_argument("instance", type=Path)
+    an.add_argument(
+        "--method",
+        default="portfolio",
+        choices=ANYTIME_METHODS,
+        help="portfolio (LNS + PyVRP cooperating, default), lns (one core) or a peer solver",
+    )
+    an.add_argument(
+        "--time-limit",
+        type=_positive_float,
+        default=10.0,
+        metavar="S",
+        help="wall-clock seconds (default 10)",
+    )
+    an.add_argument(
+        "--commands", type=Path, default=None, metavar="FILE", help="JSON list of supervisor commands"
+    )
+    an.add_argument("--horizon", type=_positive_int, default=None, metavar="P", help="planning horizon")
+    an.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    an.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
     mi = sub.add_parser("mission", help="run the rolling horizon to the end of the mission")
     mi.add_argument("instance", type=Path)
@@ -289,6 +317,43 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     return _exit_code(plan.status)
 
 
+def _cmd_anytime(args: argparse.Namespace) -> int:
+    inst = _load(args.instance)
+    commands = _commands(args.commands)
+    try:
+        Planner().prepare(inst, commands)
+    except CommandError as exc:
+        raise _InputError(f"--commands {args.commands}: {exc}") from None
+    untranslated: tuple[str, ...] = ()
+    if args.method in ("lns", "portfolio"):
+        from tasking.local_search import UnsupportedCommandError, anytime_plan
+        from tasking.portfolio import portfolio_plan
+
+        solve = anytime_plan if args.method == "lns" else portfolio_plan
+        try:
+            plan = solve(inst, args.horizon, commands, time_limit=args.time_limit, seed=args.seed)
+        except UnsupportedCommandError as exc:
+            raise _InputError(f"--method {args.method}: {exc}") from None
+    else:
+        from tasking.peers import peer_available, solve_peer
+
+        if not peer_available(args.method):
+            raise _InputError(f"--method {args.method}: not installed (pip install 'tasking[peers]')")
+        res = solve_peer(
+            args.method, inst, args.horizon, commands, time_limit=args.time_limit, seed=args.seed
+        )
+        plan, untranslated = res.plan, res.untranslated
+    if args.json:
+        out = _plan_json(plan)
+        out["untranslated"] = list(untranslated)
+        print(json.dumps(out))
+    else:
+        _print_plan(plan, inst)
+        for line in untranslated:
+            print(f"  untranslated: {line}")
+    return _exit_code(plan.status)
+
+
 def _cmd_stats(args: argparse.Namespace) -> int:
     inst = _load(args.instance)
     try:
@@ -381,8 +446,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             from tasking import sim_cli
 
             return sim_cli.run(args)
-        handler = {"solve": _cmd_solve, "stats": _cmd_stats, "mission": _cmd_mission}[args.command]
-        return handler(args)
+        handler = {"solve": _cmd_solve, "anytime": _cmd_anytime, "stats": _cmd_stats, "mission": _cmd_mission}
+        return handler[args.command](args)
     except _InputError as exc:
         print(f"tasking: error: {exc}", file=sys.stderr)
         return EXIT_INPUT

@@ -5,7 +5,7 @@ import pytest
 
 from tasking.cli import EXIT_INFEASIBLE, _exit_code, main
 from tasking.io import load_instance
-from tasking.plan import Plan, Status, validate
+from tasking.plan import Plan, Status, evaluate, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 TWO = str(ROOT / "instances" / "two_robots_explicit.json")
@@ -255,3 +255,57 @@ def test_events_replay_is_wired_into_the_main_cli(capsys):
     assert json.loads(out.strip().splitlines()[-1])["summary"]["events"] == 160
     code, out, err = run(capsys, "events", "replay", "missing.jsonl")
     assert code == 1 and "missing.jsonl" in err and len(err.strip().splitlines()) == 1
+
+
+LARGE = str(ROOT / "instances" / "uniform_10x100.json")
+
+
+def _valid(path: str, data: dict) -> None:
+    ev = evaluate(load_instance(path), data["routes"])
+    assert ev.violations == () and ev.objective == pytest.approx(data["objective"])
+
+
+def test_anytime_lns_plans_the_shipped_large_instance(capsys):
+    code, out, err = run(capsys, "anytime", LARGE, "--method", "lns", "--time-limit", "0.5", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["status"] == "feasible" and data["backend"] == "lns"
+    assert sum(len(r) for r in data["routes"].values()) > 50
+    _valid(LARGE, data)
+
+
+def test_anytime_portfolio_is_the_default_and_names_its_winner(capsys):
+    pytest.importorskip("pyvrp")
+    code, out, err = run(capsys, "anytime", TWO, "--time-limit", "0.4", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["backend"] == "portfolio" and data["formulation"].startswith("portfolio:")
+    assert data["objective"] == pytest.approx(-29.0)  # the proven optimum of this instance
+    _valid(TWO, data)
+
+
+def test_anytime_peer_lists_the_commands_it_cannot_express(capsys, tmp_path):
+    pytest.importorskip("pyvrp")
+    cmds = tmp_path / "c.json"
+    cmds.write_text(json.dumps([{"kind": "group", "tasks": ["t1", "t2"]}]))
+    code, out, err = run(
+        capsys, "anytime", TWO, "--method", "pyvrp", "--time-limit", "0.3", "--commands", str(cmds), "--json"
+    )
+    data = json.loads(out)
+    assert any("group" in line.lower() for line in data["untranslated"]), data["untranslated"]
+
+
+def test_anytime_bad_input_is_one_line(capsys, tmp_path, monkeypatch):
+    cmds = tmp_path / "c.json"
+    cmds.write_text(json.dumps([{"kind": "group", "tasks": ["t1", "t2"]}]))
+    code, out, err = run(capsys, "anytime", TWO, "--method", "lns", "--commands", str(cmds))
+    assert code == 1 and out == "" and len(err.strip().splitlines()) == 1 and "--method lns" in err
+    code, out, err = run(capsys, "anytime", TWO, "--method", "cplex")
+    assert code == 1 and "--method" in err and len(err.strip().splitlines()) == 1
+    code, out, err = run(capsys, "anytime", TWO, "--seed", "-1")
+    assert code == 1 and "--seed" in err
+    import tasking.peers
+
+    monkeypatch.setattr(tasking.peers, "peer_available", lambda name: False)
+    code, out, err = run(capsys, "anytime", TWO, "--method", "ortools")
+    assert code == 1 and "not installed" in err and len(err.strip().splitlines()) == 1

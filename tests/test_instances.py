@@ -311,3 +311,9 @@ def test_arrays_accept_numpy_integer_horizon():
     assert inst.arrays(np.int64(3)).horizon == 3
     with pytest.raises(InstanceError, match="horizon"):
         inst.arrays(0)
+
+
+def test_large_file_is_the_seeded_family_instance() -> None:
+    from tasking.families import generate
+
+    _assert_same(load_instance(INSTANCES / "uniform_10x100.json"), generate("uniform", 10, 100, 0))
