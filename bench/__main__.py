@@ -9,7 +9,7 @@
 
 Writes ``DIR/SUITE.md`` (``SUITE_quick.md`` with ``--quick``), ``SUITE.csv``
 (one row per solve), ``SUITE_summary.csv`` and ``SUITE.png``; ``DIR`` defaults
-to ``bench/results/suites``.  Exit codes: 0 the suite ran (whatever the
+to ``bench/results``.  Exit codes: 0 the suite ran (whatever the
 solvers did), 2 bad input (one line on stderr naming the problem).  See
 ``bench/README.md``.
 """
@@ -23,7 +23,7 @@ from typing import NoReturn
 
 from bench._common import RESULTS
 
-DEFAULT_OUT = RESULTS / "suites"
+DEFAULT_OUT = RESULTS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -67,6 +67,15 @@ def _fail(message: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark CLI; returns the exit code."""
+    try:
+        return _main(argv)
+    except BrokenPipeError:  # stdout closed early (e.g. piped into head)
+        sys.stderr.close()
+        return 0
+
+
+def _main(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)
     from bench.harness.specs import SpecError
     from bench.harness.suites import ALIASES, SUITES, get_suite

@@ -20,7 +20,7 @@ plans executed, exact formulation) for every p and reports mission time,
 travel cost, calculation seconds and number of steps: thesis section 7.4.2
 observes that p <= 4 travels clearly more than p >= 5.
 
-Writes ``bench/results/two_rooms.{md,csv,png}`` (``two_rooms_quick.*`` with
+Writes ``bench/results/two_rooms_horizons.{md,csv,png}`` (``two_rooms_horizons_quick.*`` with
 ``--quick``); the PNG only when matplotlib is installed.
 """
 
@@ -293,9 +293,9 @@ def main(argv: list[str] | None = None) -> int:
     csv_rows = [{"part": "solve", **r} for r in solves] + [
         {"part": "mission", "formulation": "exact", **m} for m in missions
     ]
-    csv_path = out_dir / f"two_rooms{suffix}.csv"
+    csv_path = out_dir / f"two_rooms_horizons{suffix}.csv"
     write_csv(csv_path, csv_rows)
-    png_path = out_dir / f"two_rooms{suffix}.png"
+    png_path = out_dir / f"two_rooms_horizons{suffix}.png"
     plotted = plot(solves, missions, png_path)
 
     shown = args.instance.relative_to(ROOT) if args.instance.is_relative_to(ROOT) else args.instance
@@ -428,7 +428,7 @@ def main(argv: list[str] | None = None) -> int:
                 for m in missions
             ],
         )
-    write_report(lines, out_dir / f"two_rooms{suffix}.md", csv_path, png_path, plotted)
+    write_report(lines, out_dir / f"two_rooms_horizons{suffix}.md", csv_path, png_path, plotted)
     return 0
 
 

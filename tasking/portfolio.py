@@ -20,7 +20,7 @@ the soft deadlines PyVRP can only treat as hard).  Measured on the 2-vCPU
 machine at 10 s (``python -m bench run large``): with one epoch (the two
 searching independently, the better plan) the median ratio to PyVRP alone
 was 1.000-1.004, because then the portfolio is PyVRP with run-to-run noise;
-with four epochs it is below 1 in every family and size (bench/results/suites/large.md).
+with four epochs it is below 1 in every family and size (bench/results/large.md).
 The portfolio is never worse than its best member's plan; its CPU time is
 that of all of them.
 """

@@ -170,7 +170,7 @@ def smoke(quick: bool) -> Suite:
 SUITES: dict[str, tuple[Callable[[bool], Suite], str]] = {
     "two_rooms": (two_rooms, "two_rooms.json at p = 9: exact/highs, circuit/cpsat vs thesis/highs"),
     "random_small": (random_small, "random 3 x 25, four families, 5 seeds: time to proven optimum"),
-    "large": (large, "10 x 100 and 20 x 200: lns and circuit/cpsat vs OR-Tools and PyVRP at 10 s"),
+    "large": (large, "10 x 100 and 20 x 200: lns and the portfolio vs OR-Tools and PyVRP at 10 s"),
     "commands": (commands, "time to proven optimum with / without 3 hard supervisor commands"),
     "scenarios": (scenarios, "RoboCup 2009 scenarios (and supervisor commands) vs the thesis model"),
     "smoke": (smoke, "tiny sanity suite for CI (alias: quick)"),
