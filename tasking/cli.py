@@ -333,7 +333,7 @@ def _cmd_anytime(args: argparse.Namespace) -> int:
         try:
             plan = solve(inst, args.horizon, commands, time_limit=args.time_limit, seed=args.seed)
         except UnsupportedCommandError as exc:
-            raise _InputError(f"--method {args.method}: {exc}") from None
+            raise _InputError(f"--method {args.method}: {exc}, or --method ortools") from None
     else:
         from tasking.peers import peer_available, solve_peer
 
