@@ -21,6 +21,7 @@ from tasking.cli_types import integer, number
 from tasking.commands import Command, CommandError, load_commands
 from tasking.instance import Instance, InstanceError
 from tasking.io import load_instance
+from tasking.peers import PEERS
 from tasking.plan import Plan, Status
 from tasking.planner import POLICIES, Planner
 
@@ -42,7 +43,7 @@ _positive_int = integer(1)
 _positive_float = number(0.0, strict=True)
 _seed = integer(0)
 
-ANYTIME_METHODS = ("portfolio", "lns", "ortools", "pyvrp")
+ANYTIME_METHODS = ("portfolio", "lns", *PEERS)
 """Planners of ``tasking anytime``: this library's two and the peers (:data:`tasking.peers.PEERS`)."""
 
 
