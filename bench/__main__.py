@@ -4,8 +4,8 @@
 
     python -m bench list
     python -m bench run SUITE [--quick] [--repeats N] [--workers K] [--dask ADDRESS]
-                              [--time-limit S] [--baseline NAME] [--solvers LABELS] [--out DIR]
-                              [--no-progress]
+                              [--time-limit S] [--baseline NAME] [--solvers LABELS] [--seeds LIST]
+                              [--out DIR] [--no-progress]
 
 Writes ``DIR/SUITE.md`` (``SUITE_quick.md`` with ``--quick``), ``SUITE.csv``
 (one row per solve), ``SUITE_summary.csv`` and ``SUITE.png``; ``DIR`` defaults
@@ -57,8 +57,27 @@ def _parser() -> argparse.ArgumentParser:
         metavar="LABELS",
         help="comma-separated solver labels to keep (e.g. lns,pyvrp)",
     )
+    run.add_argument(
+        "--seeds",
+        default=None,
+        metavar="LIST",
+        help="seeds of the random instances, e.g. 0-4 or 3,4 (suites of seeded random instances)",
+    )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     return ap
+
+
+def _seed_list(text: str) -> list[int]:
+    """``"0-4"`` or ``"3,4"`` as a list of ints (a malformed list is a SpecError naming --seeds)."""
+    from bench.harness.specs import SpecError
+
+    try:
+        if "-" in text.strip("-") and "," not in text:
+            lo, hi = (int(p) for p in text.split("-"))
+            return list(range(lo, hi + 1))
+        return [int(p) for p in text.split(",")]
+    except ValueError:
+        raise SpecError("seeds", f"expected e.g. 0-4 or 3,4, got {text!r}") from None
 
 
 def _fail(message: str) -> int:
@@ -99,6 +118,7 @@ def _main(argv: list[str] | None) -> int:
             time_limit=args.time_limit,
             baseline=args.baseline,
             solvers=args.solvers.split(",") if args.solvers else None,
+            seeds=_seed_list(args.seeds) if args.seeds is not None else None,
         )
     except SpecError as exc:
         return _fail(str(exc))

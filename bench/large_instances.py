@@ -150,9 +150,7 @@ def main(argv: list[str] | None = None) -> int:
                     rs.append(ours / theirs if theirs > 0 else (1.0 if ours <= theirs else float("inf")))
                 ratios[(fam, size, peer)] = rs
                 line += [fmt(statistics.median(rs), 4), fmt(min(rs), 4), fmt(max(rs), 4)]
-            meds = {
-                s: statistics.median(cost(fam, size, seed, s) for seed in seeds) for s in SOLVERS
-            }
+            meds = {s: statistics.median(cost(fam, size, seed, s) for seed in seeds) for s in SOLVERS}
             line += [fmt(meds[s], 6) for s in SOLVERS]
             summary.append(line)
     all_valid = all(r["valid"] for r in rows)

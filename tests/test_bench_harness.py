@@ -476,3 +476,32 @@ def test_solvers_filter_keeps_labels_and_moves_the_baseline() -> None:
     assert [sv.label for sv in both.solvers] == ["lns", "pyvrp"] and both.references == ("pyvrp",)
     with pytest.raises(SpecError, match="solvers"):
         get_suite("large", True, solvers=["gurobi"])
+
+
+def test_seeds_override_expands_every_random_case() -> None:
+    large = get_suite("large", seeds=[3, 4])
+    assert [c.instance.seed for c in large.cases[:4]] == [3, 4, 3, 4]
+    assert len(large.cases) == 2 * len(get_suite("large").cases) // 3
+    assert {(c.instance.family, c.instance.n) for c in large.cases} == {
+        (c.instance.family, c.instance.n) for c in get_suite("large").cases
+    }
+    assert "3, 4" in large.notes[-1]
+    cmds = get_suite("commands", seeds=[7])
+    drawn = [c for c in cmds.cases if c.commands is not None]
+    assert drawn and all(c.commands.seed == c.instance.seed == 7 for c in drawn)
+    assert len(cmds.cases) == 2 * len(drawn)
+
+
+@pytest.mark.parametrize("seeds", [[], [1, 1], [-2]])
+def test_bad_seeds_name_the_option(seeds: list[int]) -> None:
+    with pytest.raises(SpecError, match="seeds"):
+        get_suite("large", seeds=seeds)
+
+
+def test_seeds_on_file_suites_and_malformed_lists_are_one_line_errors(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["run", "two_rooms", "--seeds", "1"]) == 2
+    assert main(["run", "large", "--seeds", "a-b"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all("seeds" in line for line in err)

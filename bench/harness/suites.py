@@ -188,11 +188,15 @@ def get_suite(
     time_limit: float | None = None,
     baseline: str | None = None,
     solvers: Sequence[str] | None = None,
+    seeds: Sequence[int] | None = None,
 ) -> Suite:
     """The suite ``name`` with the CLI overrides applied.
 
     ``solvers`` keeps only the solvers with these labels (in the suite's
     order); when the baseline is not among them, the first kept one is.
+    ``seeds`` replaces the seeds of a suite of seeded random instances: each
+    distinct case (family, size, commands) is run once per seed, and drawn
+    commands keep their offset to the instance seed.
 
     Raises
     ------
@@ -222,4 +226,32 @@ def get_suite(
         if changes.get("baseline", suite.baseline) not in solvers:
             changes["baseline"] = keep[0].label
         changes["references"] = tuple(r for r in suite.references if r in solvers)
+    if seeds is not None:
+        changes["cases"] = _reseeded(suite, seeds)
+        changes["notes"] = (
+            *suite.notes,
+            f"Seeds set on the command line: {', '.join(map(str, seeds))} "
+            "(the description above names the suite's own).",
+        )
     return replace(suite, **changes) if changes else suite  # type: ignore[arg-type]
+
+
+def _reseeded(suite: Suite, seeds: Sequence[int]) -> tuple[CaseSpec, ...]:
+    if not seeds or any(isinstance(x, bool) or not isinstance(x, int) or x < 0 for x in seeds):
+        raise SpecError("seeds", f"must be integers >= 0, got {list(seeds)}")
+    if len(set(seeds)) != len(seeds):
+        raise SpecError("seeds", f"repeated seed in {list(seeds)}")
+    if not all(c.instance.family for c in suite.cases):
+        raise SpecError("seeds", f"suite {suite.name!r} has instance files, not seeded random instances")
+    templates: dict[tuple[InstanceSpec, CommandSpec | None], None] = {}
+    for c in suite.cases:
+        cmd = c.commands
+        if cmd is not None and cmd.count:
+            cmd = replace(cmd, seed=cmd.seed - c.instance.seed)  # offset to the instance seed
+        templates[(replace(c.instance, seed=0), cmd)] = None
+    out = []
+    for inst, cmd in templates:
+        for x in seeds:
+            drawn = replace(cmd, seed=cmd.seed + x) if cmd is not None and cmd.count else cmd
+            out.append(CaseSpec(replace(inst, seed=x), drawn))
+    return tuple(out)
