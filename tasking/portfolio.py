@@ -20,7 +20,10 @@ the soft deadlines PyVRP can only treat as hard).  Measured on the 2-vCPU
 machine at 10 s (``python -m bench run large``): with one epoch (the two
 searching independently, the better plan) the median ratio to PyVRP alone
 was 1.000-1.004, because then the portfolio is PyVRP with run-to-run noise;
-with four epochs it is below 1 in every family and size (bench/results/large.md).
+with four epochs it is below 1 in every family and size over 3 seeds
+(bench/results/large.md), and in 7 of 8 over 5 seeds (bench/results/large_5seeds/:
+heterogeneous 10 x 100 gave 1.005 in a run where PyVRP made twice its usual
+iterations on those instances; rerun right after, 0.993 and at least as good on 5/5).
 The portfolio is never worse than its best member's plan; its CPU time is
 that of all of them.
 """
