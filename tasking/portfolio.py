@@ -73,8 +73,7 @@ def _peer_child(
             _, limit, seed, start = req
             try:
                 res = solve_peer(name, instance, horizon, commands, time_limit=limit, seed=seed, start=start)
-                ok = res.plan.status.has_plan
-                routes = {r: list(ts) for r, ts in res.plan.routes.items()} if ok else None
+                routes = _plain(res.plan.routes) if res.plan.status.has_plan else None
                 conn.send(("ok", routes, res.plan.message))
             except Exception as exc:  # reported to the parent, which skips this member
                 conn.send(("error", None, f"{type(exc).__name__}: {exc}"))
@@ -136,7 +135,8 @@ def portfolio_plan(
     Plan
         Backend ``portfolio``; ``formulation`` is ``portfolio:<member>`` for the
         member that found the returned plan, and ``message`` says how many
-        epochs each member won and names every member that was skipped.
+        epochs each member improved the best plan in and names every member
+        that was dropped.
     """
     from tasking.local_search import anytime_plan
     from tasking.peers import PEERS, peer_available
@@ -186,7 +186,7 @@ def portfolio_plan(
                 got = _collect(mb, prep, p, budget)
                 if isinstance(got, str):
                     notes.append(got)
-                elif got is not None:
+                else:
                     candidates.append((mb.name, got))
             if best is not None:
                 candidates.append(best)  # a member may return worse than its start
@@ -236,8 +236,8 @@ class _Member:
         self.alive = False
 
 
-def _collect(mb: _Member, prep: Any, horizon: int, budget: float) -> Plan | str | None:
-    """The member's validated plan of this epoch, a note saying why it is skipped, or None."""
+def _collect(mb: _Member, prep: Any, horizon: int, budget: float) -> Plan | str:
+    """The member's validated plan of this epoch, or a note saying why it is dropped."""
     grace = max(5.0, 0.5 * budget)  # a peer stops at its limit; allow for its build
     if not mb.conn.poll(budget + grace):
         mb.proc.terminate()
