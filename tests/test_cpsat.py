@@ -291,6 +291,35 @@ def test_a_milp_model_is_refused_with_a_clear_message() -> None:
         CpSatBackend().solve(ExactFormulation().build(data), OPTS)
 
 
+def test_parameters_accept_lists_and_enum_names(rooms5: tuple[ProblemArrays, CircuitModel]) -> None:
+    _, model = rooms5
+    reference = CpSatBackend().solve(model, OPTS)
+    backend = CpSatBackend({"subsolvers": ["default_lp", "lb_tree_search"], "linearization_level": 1})
+    res = backend.solve(model, replace(OPTS, threads=2))
+    assert reference.status is Status.OPTIMAL and res.status is Status.OPTIMAL
+    assert res.objective == approx(reference.objective)
+    assert backend.parameters["subsolvers"] == ["default_lp", "lb_tree_search"]
+    by_name = CpSatBackend({"search_branching": "FIXED_SEARCH"}).solve(model, OPTS)
+    assert by_name.status is Status.OPTIMAL and by_name.objective == approx(reference.objective)
+
+
+@pytest.mark.parametrize(
+    ("parameters", "message"),
+    [
+        ({"no_such_field": 1}, "unknown CP-SAT parameter 'no_such_field'"),
+        ({"subsolvers": "default_lp"}, "'subsolvers' takes a list"),
+        ({"linearization_level": [1, 2]}, "'linearization_level' takes a single value"),
+        ({"linearization_level": "high"}, "'linearization_level' cannot be 'high'"),
+        ({"search_branching": "NO_SUCH_SEARCH"}, "'search_branching' cannot be 'NO_SUCH_SEARCH'"),
+        ({"num_workers": 4}, r"'num_workers' is set by SolveOptions.threads"),
+        ({"max_time_in_seconds": 4.0}, r"SolveOptions.time_limit"),
+    ],
+)
+def test_bad_parameters_are_refused_at_construction(parameters: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        CpSatBackend(parameters)
+
+
 def test_callback_stop_returns_the_shown_incumbent(rooms5: tuple[ProblemArrays, CircuitModel]) -> None:
     data, model = rooms5
     seen: list[Incumbent] = []

@@ -47,7 +47,7 @@ from tasking.plan import Status
 if TYPE_CHECKING:
     from ortools.sat.python import cp_model
 
-__all__ = ["DEFAULT_PARAMETERS", "CpSatBackend", "CpSatModel", "to_cp_model"]
+__all__ = ["DEFAULT_PARAMETERS", "CpSatBackend", "CpSatModel", "check_parameters", "to_cp_model"]
 
 _BOOL_BLOCKS = frozenset({"arc", "y", "v", "g", "ok"})
 _HINT_SHARE = 0.1  # most of a time limit spent on the hint's local search
@@ -266,6 +266,62 @@ DEFAULT_PARAMETERS: dict[str, Any] = {"linearization_level": 2}
 (two-rooms at p = 9 in well under a second instead of several)."""
 
 
+_OWNED_BY_OPTIONS = {
+    "max_time_in_seconds": "time_limit",
+    "relative_gap_limit": "mip_rel_gap",
+    "num_workers": "threads",
+    "random_seed": "seed",
+    "log_search_progress": "verbose",
+}
+"""CP-SAT parameters that :class:`SolveOptions` sets on every solve."""
+
+
+def _set_parameter(prm: Any, key: str, value: Any) -> None:
+    """Set one ``SatParameters`` field (a list for a repeated one, a name or number for an enum)."""
+    current = getattr(prm, key)
+    if isinstance(value, (list, tuple)):
+        current.clear()
+        current.extend(list(value))
+    elif hasattr(type(current), "__members__") and not isinstance(value, type(current)):
+        members = type(current).__members__  # a pybind11 enum
+        setattr(prm, key, members[value] if isinstance(value, str) else type(current)(value))
+    else:
+        setattr(prm, key, value)
+
+
+def check_parameters(parameters: dict[str, Any]) -> None:
+    """Raise ``ValueError`` naming the first parameter CP-SAT would not accept.
+
+    Checks the names against ``SatParameters``, the values by setting them
+    on a scratch copy, and refuses the fields :class:`SolveOptions` owns
+    (they would be overwritten silently).  Names and values are not checked
+    when ``ortools`` is not installed (the backend is then unavailable).
+    """
+    for key in parameters:
+        if key in _OWNED_BY_OPTIONS:
+            raise ValueError(
+                f"CP-SAT parameter {key!r} is set by SolveOptions.{_OWNED_BY_OPTIONS[key]}; pass it there"
+            )
+    try:
+        from ortools.sat import sat_parameters_pb2
+        from ortools.sat.python import cp_model_helper
+    except ImportError:
+        return
+    fields = sat_parameters_pb2.SatParameters.DESCRIPTOR.fields_by_name
+    scratch = cp_model_helper.SatParameters()
+    for key, value in parameters.items():
+        if key not in fields:
+            raise ValueError(f"unknown CP-SAT parameter {key!r} (not a SatParameters field)")
+        repeated = fields[key].label == fields[key].LABEL_REPEATED
+        if repeated != isinstance(value, (list, tuple)):
+            kind = "a list" if repeated else "a single value"
+            raise ValueError(f"CP-SAT parameter {key!r} takes {kind}, got {value!r}")
+        try:
+            _set_parameter(scratch, key, value)
+        except (TypeError, ValueError, KeyError):
+            raise ValueError(f"CP-SAT parameter {key!r} cannot be {value!r}") from None
+
+
 def _solver(
     options: SolveOptions, parameters: dict[str, Any], time_limit: float | None = None
 ) -> cp_model.CpSolver:
@@ -274,7 +330,7 @@ def _solver(
     solver = cpm.CpSolver()
     prm = solver.parameters
     for key, value in parameters.items():
-        setattr(prm, key, value)
+        _set_parameter(prm, key, value)
     prm.num_workers = int(options.threads)
     prm.random_seed = int(options.seed)
     prm.relative_gap_limit = float(options.mip_rel_gap)
@@ -291,8 +347,17 @@ class CpSatBackend:
     Parameters
     ----------
     parameters : dict, optional
-        Extra CP-SAT parameters (``SatParameters`` field names), applied over
-        :data:`DEFAULT_PARAMETERS` and before the :class:`SolveOptions`.
+        Extra CP-SAT parameters (``SatParameters`` field names; a list for a
+        repeated field such as ``subsolvers``), applied over
+        :data:`DEFAULT_PARAMETERS`.  The fields :class:`SolveOptions` sets
+        (``num_workers``, ``random_seed``, ``max_time_in_seconds``,
+        ``relative_gap_limit``, ``log_search_progress``) are refused.
+
+    Raises
+    ------
+    ValueError
+        A parameter name is not a ``SatParameters`` field, its value does not
+        fit the field, or :class:`SolveOptions` owns it.
     auto_hint : bool
         Without a MIP start, hint the plan of a local search
         (:func:`formulations.circuit.heuristic_routes`, seeded by
@@ -316,6 +381,8 @@ class CpSatBackend:
     formulations = ("circuit",)
 
     def __init__(self, parameters: dict[str, Any] | None = None, *, auto_hint: bool = True) -> None:
+        if parameters:
+            check_parameters(parameters)
         self.parameters = {**DEFAULT_PARAMETERS, **(parameters or {})}
         self.auto_hint = auto_hint
 
