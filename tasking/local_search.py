@@ -560,14 +560,13 @@ class _Problem:
             rest = np.flatnonzero(alive)
             self._column(i, new, cand, M, P, rest)
             if self.has_est and rest.size:
-                bonus[rest] = self.big * self.mandatory[cand[rest]] + self.est_vector(
-                    routes, self.scheduled(routes)
-                )[cand[rest]]
+                bonus[rest] = (
+                    self.big * self.mandatory[cand[rest]]
+                    + self.est_vector(routes, self.scheduled(routes))[cand[rest]]
+                )
         return routes
 
-    def _column(
-        self, i: int, r: _Route, cand: IntArray, M: FloatArray, P: IntArray, rows: IntArray
-    ) -> None:
+    def _column(self, i: int, r: _Route, cand: IntArray, M: FloatArray, P: IntArray, rows: IntArray) -> None:
         if rows.size == 0:
             return
         mat = self.insert_costs(i, r, cand[rows])
@@ -614,7 +613,6 @@ def _lower(L: int) -> FloatArray:
         got = np.where(np.tri(L, k=-1, dtype=np.bool_), -_INF, 0.0)
         _LOWER_CACHE[L] = got
     return got
-
 
 
 def _drops(L: int) -> IntArray:

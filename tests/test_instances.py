@@ -119,8 +119,7 @@ def test_two_rooms_expected_optimum_is_consistent() -> None:
     assert ev.objective == pytest.approx(opt["objective"], abs=1e-6)
     rooms = _meta("two_rooms.json")["rooms"]
     assert {
-        set(ts) == set(rooms["right"]) or set(ts) == set(rooms["left"])
-        for ts in opt["routes"].values()
+        set(ts) == set(rooms["right"]) or set(ts) == set(rooms["left"]) for ts in opt["routes"].values()
     } == {True}
 
 
@@ -137,9 +136,7 @@ def test_two_rooms_shape(two_rooms: Instance) -> None:
     assert [r.id for r in two_rooms.robots] == ["uav1", "uav2"]
     assert {r.type for r in two_rooms.robots} == {"uav"}
     assert [t.id for t in two_rooms.tasks] == [str(k) for k in range(1, 19)]
-    assert all(
-        t.type == "explore" and t.revenue == 100 and math.isinf(t.t_max) for t in two_rooms.tasks
-    )
+    assert all(t.type == "explore" and t.revenue == 100 and math.isinf(t.t_max) for t in two_rooms.tasks)
     assert two_rooms.horizon == 9
     assert (two_rooms.alpha_idle, two_rooms.alpha_late, two_rooms.t_now) == (1.0, 100.0, 0.0)
     assert np.isfinite(two_rooms.costs).all()

@@ -60,7 +60,11 @@ def test_incumbents_dir_gets_json_and_png(tmp_path, capsys):
 def test_supervise_reads_stop_from_standard_input():
     proc = subprocess.run(
         [sys.executable, "-m", "tasking.cli", "solve", TWO_ROOMS, "--horizon", "9", "--supervise", "--json"],
-        input="stop\n", capture_output=True, text=True, timeout=300, cwd=ROOT,
+        input="stop\n",
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
     )
     data = json.loads(proc.stdout)
     assert proc.returncode == 0
