@@ -8,7 +8,10 @@ module docstring:
 - :mod:`formulations.exact` -- the default, a layered arc-flow model that
   fixes the thesis's defects;
 - :mod:`formulations.circuit` -- per-robot circuits for CP-SAT, same optimum
-  as ``exact``.
+  as ``exact``;
+- :mod:`formulations.routes` -- set partitioning over whole routes, solved by
+  column generation and route enumeration (its own algorithm, not a
+  :class:`Formulation`; :func:`tasking.colgen.colgen_plan` calls it).
 """
 
 from __future__ import annotations
