@@ -505,3 +505,51 @@ def test_seeds_on_file_suites_and_malformed_lists_are_one_line_errors(
     assert main(["run", "large", "--seeds", "a-b"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all("seeds" in line for line in err)
+
+
+def test_random_small_target_counts_the_best_prover_per_case() -> None:
+    from bench.harness.report import Summary, targets
+
+    def row(case: str, family: str, solver: str, proven: int, wall: float) -> Summary:
+        nan = math.nan
+        return Summary(
+            case,
+            case,
+            "none",
+            family,
+            "3x25",
+            solver,
+            1,
+            "x",
+            1,
+            proven,
+            0,
+            0,
+            0,
+            wall,
+            wall,
+            wall,
+            -1.0,
+            -1.0,
+            -1.0,
+            -1.0,
+            nan,
+            nan,
+            "-",
+            nan,
+        )
+
+    summary = [
+        row("a", "uniform", "circuit/cpsat", 1, 2.0),
+        row("a", "uniform", "colgen", 1, 5.0),
+        row("b", "time_windows", "circuit/cpsat", 0, 60.0),
+        row("b", "time_windows", "colgen", 1, 30.0),
+    ]
+    lines = targets(get_suite("random_small"), summary)
+    assert any("FAIL: circuit/cpsat proves 1 / 2" in ln for ln in lines)
+    assert any("PASS: colgen proves 2 / 2" in ln for ln in lines)
+    combined = [ln for ln in lines if "at least one of" in ln]
+    assert combined == [
+        "**PASS: at least one of circuit/cpsat, colgen proves 2 / 2 instances optimal within 60 s; "
+        "per family, with the fastest prover: uniform 1/1 (circuit/cpsat); time_windows 1/1 (colgen).**"
+    ]

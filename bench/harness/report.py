@@ -273,6 +273,26 @@ def targets(suite: Suite, summary: Sequence[Summary]) -> list[str]:
                 f"**{verdict}: {solver} proves {n_proven} / {total} instances optimal within "
                 f"{suite.time_limit:g} s (slowest proof {fmt(slowest)} s).**"
             )
+        solvers = list(dict.fromkeys(s.solver for s in summary))
+        if len(solvers) > 1:  # the library's best exact method per family, same run
+            by_case = {
+                c: [s for s in summary if s.case == c and s.all_proven] for c in {s.case for s in summary}
+            }
+            n_any = sum(bool(v) for v in by_case.values())
+            per_family = []
+            for fam in dict.fromkeys(s.family for s in summary):
+                cases = [c for c in by_case if any(s.family == fam and s.case == c for s in summary)]
+                proven = [c for c in cases if by_case[c]]
+                fastest = {min(by_case[c], key=lambda x: x.wall_median).solver for c in proven}
+                per_family.append(
+                    f"{fam} {len(proven)}/{len(cases)} ({', '.join(sorted(fastest)) or 'none'})"
+                )
+            verdict = ("PASS" if n_any == total else "FAIL") if big else "NOT MEASURED (quick: not 3 x 25)"
+            lines.append(
+                f"**{verdict}: at least one of {', '.join(solvers)} proves {n_any} / {total} instances "
+                f"optimal within {suite.time_limit:g} s; per family, with the fastest prover: "
+                f"{'; '.join(per_family)}.**"
+            )
     elif name == "large":
         table = quality_table(summary, ("lns", "portfolio"), suite.references)
         if not table or all(not math.isfinite(t["median_ratio"]) for t in table):

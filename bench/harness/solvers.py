@@ -97,6 +97,7 @@ WARM_MODULES = {
     "pyvrp": ("tasking.peers", "pyvrp"),
     "lns": ("tasking.local_search",),
     "tasking.portfolio:portfolio_plan": ("tasking.portfolio", "tasking.local_search", "pyvrp"),
+    "tasking.colgen:colgen_plan": ("tasking.colgen", "formulations.routes", "scipy.optimize"),
 }
 """Modules imported before the clock starts, so a worker's first solve does not pay the import."""
 

@@ -286,6 +286,11 @@ def portfolio() -> SolverSpec:
     return SolverSpec("custom", name="tasking.portfolio:portfolio_plan", label="portfolio")
 
 
+def colgen() -> SolverSpec:
+    """This library's route-based exact method (:func:`tasking.colgen.colgen_plan`)."""
+    return SolverSpec("custom", name="tasking.colgen:colgen_plan", label="colgen")
+
+
 def peer(name: str) -> SolverSpec:
     """A peer solver (``"ortools"`` or ``"pyvrp"``)."""
     return SolverSpec("peer", name=name)

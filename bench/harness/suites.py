@@ -16,6 +16,7 @@ from bench.harness.specs import (
     InstanceSpec,
     SpecError,
     Suite,
+    colgen,
     lns,
     peer,
     planner,
@@ -56,10 +57,16 @@ def random_small(quick: bool) -> Suite:
         description=(
             f"Random 3 x {m} instances ({', '.join(fams)}; seeds {', '.join(map(str, seeds))}; "
             "default horizon ceil(1.25 m / n)) solved to proven optimality by the exact MILP on "
-            "HiGHS and SCIP and the circuit model on CP-SAT."
+            "HiGHS and SCIP, the circuit model on CP-SAT and column generation with route "
+            "enumeration (`colgen`)."
         ),
         cases=cases,
-        solvers=(planner("exact", "highs"), planner("circuit", "cpsat"), planner("exact", "scip")),
+        solvers=(
+            planner("exact", "highs"),
+            planner("circuit", "cpsat"),
+            planner("exact", "scip"),
+            colgen(),
+        ),
         repeats=1,
         time_limit=10.0 if quick else 60.0,
         baseline="exact/highs",
