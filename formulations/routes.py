@@ -178,13 +178,15 @@ def _pareto_equal_masks(node: IntArray, t: FloatArray, g: FloatArray, mask: IntA
     if len(node) == 0:
         return keep
     order = np.lexsort((g, t, mask, node))
-    ns, ms, gs = node[order], mask[order], g[order]
+    ns, ms = node[order], mask[order]
     first = np.r_[True, (ns[1:] != ns[:-1]) | (ms[1:] != ms[:-1])]
-    # a running minimum of g that restarts per group: shift each group below the last
-    shifted = gs - np.cumsum(first) * (4.0 * (np.abs(gs).max() + 1.0))
+    # a running minimum of g that restarts per group, exact: on integer ranks of
+    # g, each group shifted below the previous one (ties count as dominated)
+    rank = np.unique(g[order], return_inverse=True)[1].astype(np.int64).ravel()
+    shifted = rank - np.cumsum(first) * (len(rank) + 1)
     running = np.minimum.accumulate(shifted)
     kept = first.copy()
-    kept[1:] |= shifted[1:] < running[:-1] - 1e-9
+    kept[1:] |= shifted[1:] < running[:-1]
     keep[order[kept]] = True
     return keep
 
