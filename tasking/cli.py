@@ -43,8 +43,8 @@ _positive_int = integer(1)
 _positive_float = number(0.0, strict=True)
 _seed = integer(0)
 
-ANYTIME_METHODS = ("portfolio", "lns", *PEERS)
-"""Planners of ``tasking anytime``: this library's two and the peers (:data:`tasking.peers.PEERS`)."""
+ANYTIME_METHODS = ("portfolio", "lns", "colgen", *PEERS)
+"""Planners of ``tasking anytime``: this library's three and the peers (:data:`tasking.peers.PEERS`)."""
 
 
 def _horizons(text: str) -> list[int]:
@@ -160,7 +160,10 @@ def _parser() -> _Parser:
         "--method",
         default="portfolio",
         choices=ANYTIME_METHODS,
-        help="portfolio (LNS + PyVRP cooperating, default), lns (one core) or a peer solver",
+        help=(
+            "portfolio (LNS + PyVRP cooperating, default), lns (one core), colgen (exact over "
+            "routes, up to 62 tasks: optimal or the best plan with a bound at the limit) or a peer"
+        ),
     )
     an.add_argument(
         "--time-limit",
@@ -335,6 +338,13 @@ def _cmd_anytime(args: argparse.Namespace) -> int:
             plan = solve(inst, args.horizon, commands, time_limit=args.time_limit, seed=args.seed)
         except UnsupportedCommandError as exc:
             raise _InputError(f"--method {args.method}: {exc}, or --method ortools") from None
+    elif args.method == "colgen":
+        from tasking.colgen import colgen_plan
+
+        try:
+            plan = colgen_plan(inst, args.horizon, commands, time_limit=args.time_limit, seed=args.seed)
+        except ValueError as exc:  # hard commands (UnsupportedCommandError) or too many tasks
+            raise _InputError(f"--method colgen: {exc}") from None
     else:
         from tasking.peers import peer_available, solve_peer
 

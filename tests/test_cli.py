@@ -284,6 +284,22 @@ def test_anytime_portfolio_is_the_default_and_names_its_winner(capsys):
     _valid(TWO, data)
 
 
+def test_anytime_colgen_proves_the_optimum_and_refuses_hard_commands(capsys, tmp_path):
+    code, out, err = run(capsys, "anytime", TWO, "--method", "colgen", "--time-limit", "30", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["status"] == "optimal" and data["backend"] == "colgen"
+    assert data["objective"] == pytest.approx(-29.0) and data["bound"] == pytest.approx(-29.0)
+    _valid(TWO, data)
+    cmds = tmp_path / "c.json"
+    cmds.write_text(json.dumps([{"kind": "group", "tasks": ["t1", "t2"]}]))
+    code, out, err = run(capsys, "anytime", TWO, "--method", "colgen", "--commands", str(cmds))
+    assert code == 1 and out == "" and len(err.strip().splitlines()) == 1
+    assert "--method colgen" in err and "hard commands" in err
+    code, out, err = run(capsys, "anytime", LARGE, "--method", "colgen")
+    assert code == 1 and "at most 62 tasks" in err and len(err.strip().splitlines()) == 1
+
+
 def test_anytime_peer_lists_the_commands_it_cannot_express(capsys, tmp_path):
     pytest.importorskip("pyvrp")
     cmds = tmp_path / "c.json"
