@@ -323,6 +323,8 @@ class _Robot:
                 )
             if len(li) > max_labels:
                 raise _BudgetError(f"{len(li)} labels in one layer")
+            if clock() > deadline:
+                raise _BudgetError("time limit")
             nnode = b + 1
             g = nc - self.data.alpha_idle * done
             if mode == "heuristic":
@@ -477,7 +479,7 @@ def solve_routes(
     *,
     initial: Sequence[Sequence[int]] = (),
     time_limit: float | None = None,
-    max_labels: int = 2_000_000,
+    max_labels: int = 400_000,
     clock: Callable[[], float] = time.perf_counter,
 ) -> RoutesResult:
     """Prove the optimum by column generation and route enumeration (module docstring).
@@ -494,7 +496,9 @@ def solve_routes(
         returned with the best proven bound (``None`` before the LP bound).
     max_labels : int
         Most labels one layer of a labelling may hold; beyond it the proof
-        stops as on the time limit (memory guard).
+        stops as on the time limit (a guard on memory and on the time
+        between clock readings: the next layer's candidates are ``m`` times
+        as many).
     clock : callable
         Time source in seconds.
 
