@@ -12,18 +12,37 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
 from tasking.instance import Instance, Robot, Task
 
 __all__ = [
     "instances",
+    "property_settings",
     "seeded_instance",
     "strictly_metric",
     "thesis_big_m_ok",
     "thesis_instances",
     "time_window_instances",
 ]
+
+
+def property_settings(max_examples: int | None = None) -> settings:
+    """Reproducible hypothesis settings for the solver property tests.
+
+    Derandomized, no example database, no deadline (solver calls vary in
+    time), and the size/speed health checks off (the instances are drawn
+    directly, never filtered).  ``None`` keeps hypothesis's example count.
+    """
+    extra = {} if max_examples is None else {"max_examples": max_examples}
+    return settings(
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+        **extra,
+    )
 
 
 @st.composite

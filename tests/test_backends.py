@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 import pytest
 from brute_force import brute_force
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
-from strategies import instances, time_window_instances
+from strategies import instances, property_settings, time_window_instances
 
 from formulations.model import Block, MilpModel, ModelBuilder
 from tasking.backends import (
@@ -375,13 +375,7 @@ def test_canonical_instance_optimum(name: str, case: str) -> None:
     assert plan.backend == name
 
 
-PROPERTY = settings(
-    max_examples=10,
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
+PROPERTY = property_settings(10)
 
 
 @pytest.mark.parametrize("name", backends())

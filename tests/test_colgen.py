@@ -15,8 +15,8 @@ from itertools import count
 import numpy as np
 import pytest
 from brute_force import brute_force, is_separable
-from hypothesis import HealthCheck, given, settings
-from strategies import instances, time_window_instances
+from hypothesis import given
+from strategies import instances, property_settings, time_window_instances
 
 from formulations.routes import MAX_TASKS, route_cost, solve_routes
 from tasking.colgen import colgen_plan
@@ -26,13 +26,7 @@ from tasking.instance import Instance, Robot, Task
 from tasking.local_search import UnsupportedCommandError
 from tasking.plan import Status, validate
 
-PROPERTY = settings(
-    deadline=None,
-    derandomize=True,
-    database=None,
-    max_examples=40,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
+PROPERTY = property_settings(40)
 
 
 def check_against_brute_force(instance: Instance) -> None:

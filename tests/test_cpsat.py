@@ -17,9 +17,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
-from strategies import instances, time_window_instances
+from strategies import instances, property_settings, time_window_instances
 
 from formulations.circuit import CircuitFormulation, CircuitModel, route_objective
 from formulations.exact import ExactFormulation
@@ -36,13 +36,7 @@ pytest.importorskip("ortools.sat.python.cp_model")
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 OPTS = SolveOptions(presolve_stats=False, mip_rel_gap=0.0)
-PROPERTY = settings(
-    deadline=None,
-    derandomize=True,
-    database=None,
-    max_examples=25,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
+PROPERTY = property_settings(25)
 Routes = list[list[int]]
 
 

@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 from brute_force import brute_force
-from hypothesis import HealthCheck, given, settings
-from strategies import instances, thesis_big_m_ok, thesis_instances, time_window_instances
+from hypothesis import given, settings
+from strategies import instances, property_settings, thesis_big_m_ok, thesis_instances, time_window_instances
 
 from tasking.backends import SolveOptions
 from tasking.instance import Instance, Robot, Task
@@ -25,12 +25,7 @@ from tasking.planner import solve
 OPTIONS = SolveOptions(presolve_stats=False)
 INF = math.inf
 
-PROPERTY = settings(
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
+PROPERTY = property_settings()
 
 
 def approx(x: float) -> object:
