@@ -312,7 +312,8 @@ def check_parameters(parameters: dict[str, Any]) -> None:
     for key, value in parameters.items():
         if key not in fields:
             raise ValueError(f"unknown CP-SAT parameter {key!r} (not a SatParameters field)")
-        repeated = fields[key].label == fields[key].LABEL_REPEATED
+        fd = fields[key]  # protobuf >= 5.29 has is_repeated and deprecates label
+        repeated = fd.is_repeated if hasattr(fd, "is_repeated") else fd.label == fd.LABEL_REPEATED
         if repeated != isinstance(value, (list, tuple)):
             kind = "a list" if repeated else "a single value"
             raise ValueError(f"CP-SAT parameter {key!r} takes {kind}, got {value!r}")
