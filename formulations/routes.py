@@ -211,7 +211,7 @@ class _Robot:
 
     def __init__(self, data: ProblemArrays, i: int) -> None:
         m = data.m
-        self.data, self.m, self.p = data, m, data.horizon
+        self.data, self.index, self.m, self.p = data, i, m, data.horizon
         possible = data.possible[i].copy()
         possible[np.arange(1, m + 1), np.arange(m)] = False  # b -> b is never a move
         self.possible = possible
@@ -367,19 +367,8 @@ class _Robot:
                 seq.append(int(nd[jj]) - 1)
                 jj, qq = int(par[jj]), qq - 1
             routes.append(seq[::-1])
-        return routes, np.array([self._true(r) for r in routes], dtype=np.float64)
-
-    def _true(self, route: Sequence[int]) -> float:
-        d = self.data
-        t, prev, total = float(d.t_now), 0, 0.0
-        for b in route:
-            arrival = t + float(self.E[prev, b])
-            done = max(arrival, float(d.t_min[b]))
-            late = max(0.0, done - float(self.tmax[b]))
-            total += float(self.K[prev, b]) + d.alpha_idle * (done - arrival) - float(d.revenue[b])
-            total += d.alpha_late * late if late > 0.0 else 0.0
-            t, prev = done, b + 1
-        return total
+        # the cost recomputed per route (not the label's running sum) keeps one float association
+        return routes, np.array([route_cost(self.data, self.index, r) for r in routes], dtype=np.float64)
 
 
 class _Master:
@@ -557,14 +546,14 @@ def solve_routes(
             prof = data.revenue + pi
             mode, keep = modes[level]
             added = 0
+            bounds = [rb.completion_bound(prof) if mode == "exact" else None for rb in robots]
             for i, rb in enumerate(robots):
-                bnd = rb.completion_bound(prof) if mode == "exact" else None
                 routes, costs = rb.label(
                     prof,
                     float(mu[i]),
                     mode=mode,
                     per_node=keep,
-                    bound=bnd,
+                    bound=bounds[i],
                     max_labels=max_labels,
                     deadline=deadline,
                     clock=clock,
@@ -600,14 +589,13 @@ def solve_routes(
     t1 = clock()
     try:
         cols: list[int] = []
-        for i, rb in enumerate(robots):
-            pi_bound = rb.completion_bound(prof)
+        for i, rb in enumerate(robots):  # the duals of the last (exact) round, and its bounds
             routes, costs = rb.label(
                 prof,
                 float(mu[i]),
                 mode="enumerate",
                 gap=gap,
-                bound=pi_bound,
+                bound=bounds[i],
                 max_labels=max_labels,
                 deadline=deadline,
                 clock=clock,
