@@ -392,8 +392,9 @@ class _Master:
         self.cost.append(cost)
         return True
 
-    def find(self, robot: int, route: Sequence[int]) -> int | None:
-        """Index of a column, or None."""
+    def column(self, robot: int, route: Sequence[int], cost: float) -> int | None:
+        """Index of the column (added if new), or None for an empty or infeasible route."""
+        self.add(robot, route, cost)
         return self._index.get((robot, tuple(route)))
 
     def _matrix(self, cols: Sequence[int]) -> object:
@@ -514,9 +515,10 @@ def solve_routes(
     robots = [_Robot(data, i) for i in range(n)]
     master = _Master(data)
     for i, r in enumerate(start):
-        if r and not math.isfinite(route_cost(data, i, r)):
+        cost = route_cost(data, i, r)
+        if not math.isfinite(cost):
             raise ValueError(f"initial route of robot {i} is infeasible: {r}")
-        master.add(i, r, route_cost(data, i, r))
+        master.add(i, r, cost)
     for i in range(n):
         for b in np.flatnonzero(robots[i].possible[0]).tolist():
             master.add(i, [b], route_cost(data, i, [b]))
@@ -535,6 +537,11 @@ def solve_routes(
         obj = route_objective(data, routes)
         if obj < best_obj - 1e-12:
             best_routes, best_obj = routes, obj
+
+    def gap_to_incumbent() -> float:
+        """UB - z_LP with UB the incumbent's set-partitioning value (no estimates)."""
+        incumbent = sum(route_cost(data, i, r) for i, r in enumerate(best_routes))
+        return incumbent - z + 1e-9 * max(1.0, abs(z))
 
     # 1. column generation: heuristic rounds, then exact rounds until none is negative
     modes = [*(("heuristic", k) for k in _HEURISTIC_KEEP), ("exact", 0)]
@@ -578,14 +585,12 @@ def solve_routes(
     got = master.mip(list(range(len(master.cost))), share)
     if got is not None:
         consider(master.plan(got[0]))
-    # the incumbent's value without estimates, the set-partitioning objective
-    incumbent_sp = sum(route_cost(data, i, r) for i, r in enumerate(best_routes))
     if best_obj <= z + 1e-9 * max(1.0, abs(z)):
         bound = best_obj
         return result(True)
 
     # 3. every route within the gap, then the exact MIP over them
-    gap = incumbent_sp - z + 1e-9 * max(1.0, abs(z))
+    gap = gap_to_incumbent()
     t1 = clock()
     try:
         cols: list[int] = []
@@ -600,21 +605,18 @@ def solve_routes(
                 deadline=deadline,
                 clock=clock,
             )
-            for r, cst in zip(routes, costs, strict=True):
-                master.add(i, r, float(cst))
-                k = master.find(i, r)
-                if k is not None:
-                    cols.append(k)
+            cols += [
+                k
+                for r, cst in zip(routes, costs, strict=True)
+                if (k := master.column(i, r, float(cst))) is not None
+            ]
     except _BudgetError as stop:
         stats["stopped"] = f"enumeration: {stop}"
         stats["enum_s"] = clock() - t1
         return result(False)
-    for i, r in enumerate(best_routes):  # the incumbent stays representable
-        master.add(i, r, route_cost(data, i, r))
-        k = master.find(i, r)
-        if k is not None:
-            cols.append(k)
-    cols = sorted(set(cols))
+    # the incumbent stays representable
+    incumbent_cols = [master.column(i, r, route_cost(data, i, r)) for i, r in enumerate(best_routes)]
+    cols = sorted(set(cols) | {k for k in incumbent_cols if k is not None})
     stats["enumerated"] = len(cols)
     stats["enum_s"] = clock() - t1
     # 4. the MIP over the enumerated routes: a short first run finds a better
@@ -627,11 +629,10 @@ def solve_routes(
         if left <= 0:
             stats["stopped"] = "MIP: time limit"
             return result(False)
-        gap = sum(route_cost(data, i, r) for i, r in enumerate(best_routes)) - z
-        gap += 1e-9 * max(1.0, abs(z))
-        within = [k for k, rc in zip(cols, red.tolist(), strict=True) if rc <= gap + _EPS]
-        within += [k for i, r in enumerate(best_routes) if (k := master.find(i, r)) is not None]
-        subset = sorted(set(within))
+        gap = gap_to_incumbent()
+        within = {k for k, rc in zip(cols, red.tolist(), strict=True) if rc <= gap + _EPS}
+        incumbent_cols = [master.column(i, r, route_cost(data, i, r)) for i, r in enumerate(best_routes)]
+        subset = sorted(within | {k for k in incumbent_cols if k is not None})
         share = min(left / 3, _FIRST_MIP_S) if stage == "first" else (None if time_limit is None else left)
         got = master.mip(subset, share)
         if got is not None:

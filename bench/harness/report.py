@@ -275,15 +275,17 @@ def targets(suite: Suite, summary: Sequence[Summary]) -> list[str]:
             )
         solvers = list(dict.fromkeys(s.solver for s in summary))
         if len(solvers) > 1:  # the library's best exact method per family, same run
-            by_case = {
-                c: [s for s in summary if s.case == c and s.all_proven] for c in {s.case for s in summary}
-            }
-            n_any = sum(bool(v) for v in by_case.values())
+            family_of = {s.case: s.family for s in summary}
+            provers: dict[str, list[Summary]] = {c: [] for c in family_of}
+            for s in summary:
+                if s.all_proven:
+                    provers[s.case].append(s)
+            n_any = sum(bool(v) for v in provers.values())
             per_family = []
-            for fam in dict.fromkeys(s.family for s in summary):
-                cases = [c for c in by_case if any(s.family == fam and s.case == c for s in summary)]
-                proven = [c for c in cases if by_case[c]]
-                fastest = {min(by_case[c], key=lambda x: x.wall_median).solver for c in proven}
+            for fam in dict.fromkeys(family_of.values()):
+                cases = [c for c, f in family_of.items() if f == fam]
+                proven = [c for c in cases if provers[c]]
+                fastest = {min(provers[c], key=lambda x: x.wall_median).solver for c in proven}
                 per_family.append(
                     f"{fam} {len(proven)}/{len(cases)} ({', '.join(sorted(fastest)) or 'none'})"
                 )
