@@ -56,13 +56,13 @@ from tasking.events.event import Event
 from tasking.instance import Instance
 from tasking.mission import sink_missed_deadlines
 from tasking.plan import plan_from_routes, validate
-from tasking.planner import Planner
+from tasking.planner import PlanCallback, Planner
 from tasking.sim.faults import Fault
 from tasking.sim.simulator import Metrics, Simulator
 from tasking.sim.supervisors import Supervisor
 from tasking.sim.world import SimConfig, SimError, World
 
-__all__ = ["SimResult", "SimStep", "run_sim"]
+__all__ = ["SimResult", "SimStep", "prepare_mission", "run_sim"]
 
 FloatArray = NDArray[np.float64]
 _EPS = 1e-9
@@ -206,6 +206,7 @@ class _Mission:
         sync: bool,
         lost_after: float,
         clock: Callable[[], float],
+        plan_callback: Callable[[Instance], PlanCallback | None] | None = None,
     ) -> None:
         self.sim = sim
         self.allocator = allocator
@@ -225,6 +226,10 @@ class _Mission:
         self.lost: set[str] = set()
         self.seen = 0
         self.idle_key: tuple[frozenset[str], frozenset[str]] = (frozenset(), frozenset())
+        self.plan_callback = plan_callback
+        self.trigger: str | None = "start"  # the re-plan the next pass makes, if any
+        self.external: list[Event] = []  # events from outside the simulator, seen by the next pass
+        self.pending_triggers: set[str] = set()  # e.g. "command" for commands issued between passes
         for c in commands:
             self._issue(c)
 
@@ -395,7 +400,11 @@ class _Mission:
         assert self.planner is not None
         if inst.m == 0:
             return {}, "optimal", 0.0, (), ()
-        plan = self.planner.solve(inst, self.horizon, self._log_for(inst), done=done)
+        callback = self.plan_callback(inst) if self.plan_callback is not None else None
+        plan = self.planner.solve(inst, self.horizon, self._log_for(inst), done=done, callback=callback)
+        close = getattr(callback, "close", None)
+        if close is not None:
+            close()  # withdraw what the supervisor was still asked about this solve
         problems = tuple(validate(inst, plan)) if plan.status.has_plan else ()
         routes = {r: tuple(t) for r, t in plan.routes.items()}
         return routes, plan.status.value, float(plan.objective), problems, tuple(plan.refused)
@@ -406,6 +415,151 @@ class _Mission:
         t = min([until, self.sim.next_event_time(), *(s.next_time() for s in self.supervisors)])
         t = min([t, *self.stuck_until.values()])
         return max(t, self.sim.time)
+
+    def decide(self, until: float) -> tuple[str | None, float | None]:
+        """One pass of the mission loop at the current time: take in what happened, re-plan if needed.
+
+        Returns ``(finished, target)``: ``finished`` is ``complete``,
+        ``stalled`` or ``until`` (the time limit is reached) when the mission
+        ends here, else ``None``; ``target`` is the time to run the simulator
+        to before the next pass (``None``: decide again at once, without
+        running it).  :func:`run_sim` and :class:`tasking.sim.live.LiveMission`
+        both drive the mission with this one method.
+        """
+        sim = self.sim
+        new = [*sim.events[self.seen :], *self.external]
+        self.seen = len(sim.events)
+        self.external = []
+        triggers = self._watch(new)
+        triggers |= self.pending_triggers
+        self.pending_triggers = set()
+        for sup in self.supervisors:
+            for c in sup.observe(sim.time, new, sim):
+                if self._issue(c):
+                    triggers.add("command")
+        st = sim.state()
+        idle = frozenset(
+            r.id for r in st.robots if not r.route and r.phase == "idle" and r.id not in self._unavailable()
+        )
+        unplanned = frozenset(t.id for t in st.remaining if not any(t.id in r.route for r in st.robots))
+        if idle and unplanned and (idle, unplanned) != self.idle_key:
+            triggers.add("idle")  # only when who is idle or what is open changed: no re-plan storm
+        self.idle_key = (idle, unplanned)
+        if self.sync:
+            all_idle = all(not r.route and r.phase == "idle" for r in st.robots if r.id not in self.lost)
+            if self.trigger is None and all_idle and triggers:
+                self.trigger = "all idle"
+        elif triggers and self.trigger is None:
+            self.trigger = sorted(triggers)[0]
+        if self.trigger is not None and st.remaining:
+            self.plan(self.trigger)
+            st = sim.state()
+        planned = self.trigger
+        self.trigger = None
+        if sim.time >= until - _EPS:
+            return "until", None
+        if not sim.busy():
+            # robots that hold work but say nothing: wait until the watchdog can tell whether they are lost
+            silent = [
+                self.last_life[r.id] + self.lost_after + 1e-6
+                for r in st.robots
+                if r.route and r.id not in self.lost
+            ]
+            pending = min(
+                [*(s.next_time() for s in self.supervisors), *self.stuck_until.values(), *silent, math.inf]
+            )
+            if not st.remaining and math.isinf(pending):
+                return "complete", None
+            if math.isinf(pending) and (planned is not None or not st.remaining):
+                return ("stalled" if st.remaining else "complete"), None
+            if math.isinf(pending):
+                self.trigger = "idle"  # robots idle with open tasks: try once more, then stall
+                return None, None
+            return None, min(pending, until)
+        return None, self.next_time(until)
+
+    def result(self, method: str, seed: int, finished: str) -> SimResult:
+        """The :class:`SimResult` of the mission so far."""
+        sim = self.sim
+        executed: dict[str, list[str]] = {r: [] for r in sim.robot_ids}
+        for ev in sim.events:
+            if ev.type == "task.done":
+                executed[ev.robot].append(str(ev.params["task"]))
+        return SimResult(
+            method=method,
+            seed=seed,
+            metrics=sim.metrics(),
+            calc_seconds=self.calc,
+            executed={r: tuple(t) for r, t in executed.items()},
+            steps=tuple(self.steps),
+            events=tuple(sim.events),
+            commands=tuple(self.issued),
+            rejected=tuple(self.rejected),
+            finished=finished,
+            remaining=tuple(t.id for t in sim.state().remaining),
+            traces=sim.traces(),
+        )
+
+
+def prepare_mission(
+    world: World,
+    *,
+    allocator: str | Allocator | None = None,
+    planner: Planner | None = None,
+    horizon: int | None = None,
+    faults: Iterable[Fault] = (),
+    config: SimConfig | None = None,
+    seed: int = 0,
+    commands: Sequence[Command] = (),
+    supervisors: Sequence[Supervisor] = (),
+    until: float = math.inf,
+    sync: bool = False,
+    lost_after: float | None = None,
+    clock: Callable[[], float] = _time.perf_counter,
+    plan_callback: Callable[[Instance], PlanCallback | None] | None = None,
+) -> tuple[_Mission, str, float]:
+    """Validate :func:`run_sim`'s arguments; the mission, its method name and the checked ``until``.
+
+    Shared by :func:`run_sim` and :class:`tasking.sim.live.LiveMission` (not public API).
+    """
+    if allocator is not None and planner is not None:
+        raise SimError("allocator", "give an allocator or a planner, not both")
+    if planner is not None:
+        if horizon is None:
+            raise SimError("horizon", "is required with a planner")
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+            raise SimError("horizon", f"must be an integer >= 1, got {horizon!r}")
+        alloc: Allocator | None = None
+        p = horizon
+        method = f"milp:{planner.formulation}/{planner.backend}/p={p}"
+    else:
+        if horizon is not None:
+            raise SimError("horizon", "applies to the time-extended planner only")
+        if sync:
+            raise SimError("sync", "applies to the time-extended planner only")
+        try:
+            alloc = get_allocator(allocator or "greedy") if isinstance(allocator, str | None) else allocator
+        except (KeyError, ValueError) as exc:
+            raise SimError("allocator", str(exc).strip("'\"")) from None
+        p = 1
+        method = alloc.name
+    until = _check_time(until, "until")
+    cfg = config if config is not None else SimConfig()
+    sim = Simulator(world, faults, config=cfg, seed=seed)
+    silence = 2.5 * cfg.sign_of_life_period if lost_after is None else _check_time(lost_after, "lost_after")
+    ms = _Mission(
+        sim,
+        allocator=alloc,
+        planner=planner,
+        horizon=p,
+        commands=commands,
+        supervisors=supervisors,
+        sync=sync,
+        lost_after=silence,
+        clock=clock,
+        plan_callback=plan_callback,
+    )
+    return ms, method, until
 
 
 def run_sim(
@@ -468,110 +622,27 @@ def run_sim(
     SimError
         On contradictory or invalid arguments (the parameter is named).
     """
-    if allocator is not None and planner is not None:
-        raise SimError("allocator", "give an allocator or a planner, not both")
-    if planner is not None:
-        if horizon is None:
-            raise SimError("horizon", "is required with a planner")
-        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
-            raise SimError("horizon", f"must be an integer >= 1, got {horizon!r}")
-        alloc: Allocator | None = None
-        p = horizon
-        method = f"milp:{planner.formulation}/{planner.backend}/p={p}"
-    else:
-        if horizon is not None:
-            raise SimError("horizon", "applies to the time-extended planner only")
-        if sync:
-            raise SimError("sync", "applies to the time-extended planner only")
-        try:
-            alloc = get_allocator(allocator or "greedy") if isinstance(allocator, str | None) else allocator
-        except (KeyError, ValueError) as exc:
-            raise SimError("allocator", str(exc).strip("'\"")) from None
-        p = 1
-        method = alloc.name
-    until = _check_time(until, "until")
-    cfg = config if config is not None else SimConfig()
-    sim = Simulator(world, faults, config=cfg, seed=seed)
-    silence = 2.5 * cfg.sign_of_life_period if lost_after is None else _check_time(lost_after, "lost_after")
-    ms = _Mission(
-        sim,
-        allocator=alloc,
+    ms, method, until = prepare_mission(
+        world,
+        allocator=allocator,
         planner=planner,
-        horizon=p,
+        horizon=horizon,
+        faults=faults,
+        config=config,
+        seed=seed,
         commands=commands,
         supervisors=supervisors,
+        until=until,
         sync=sync,
-        lost_after=silence,
+        lost_after=lost_after,
         clock=clock,
     )
     finished = "time limit"
-    trigger: str | None = "start"
     for _ in range(max_steps):
-        new = sim.events[ms.seen :]
-        ms.seen = len(sim.events)
-        triggers = ms._watch(new)
-        for sup in ms.supervisors:
-            for c in sup.observe(sim.time, new, sim):
-                if ms._issue(c):
-                    triggers.add("command")
-        st = sim.state()
-        idle = frozenset(
-            r.id for r in st.robots if not r.route and r.phase == "idle" and r.id not in ms._unavailable()
-        )
-        unplanned = frozenset(t.id for t in st.remaining if not any(t.id in r.route for r in st.robots))
-        if idle and unplanned and (idle, unplanned) != ms.idle_key:
-            triggers.add("idle")  # only when who is idle or what is open changed: no re-plan storm
-        ms.idle_key = (idle, unplanned)
-        if ms.sync:
-            all_idle = all(not r.route and r.phase == "idle" for r in st.robots if r.id not in ms.lost)
-            if trigger is None and all_idle and triggers:
-                trigger = "all idle"
-        elif triggers and trigger is None:
-            trigger = sorted(triggers)[0]
-        if trigger is not None and st.remaining:
-            ms.plan(trigger)
-            st = sim.state()
-        planned = trigger
-        trigger = None
-        if sim.time >= until - _EPS:
+        status, target = ms.decide(until)
+        if status is not None:
+            finished = "time limit" if status == "until" else status
             break
-        if not sim.busy():
-            # robots that hold work but say nothing: wait until the watchdog can tell whether they are lost
-            silent = [
-                ms.last_life[r.id] + ms.lost_after + 1e-6
-                for r in st.robots
-                if r.route and r.id not in ms.lost
-            ]
-            pending = min(
-                [*(s.next_time() for s in ms.supervisors), *ms.stuck_until.values(), *silent, math.inf]
-            )
-            if not st.remaining and math.isinf(pending):
-                finished = "complete"
-                break
-            if math.isinf(pending) and (planned is not None or not st.remaining):
-                finished = "stalled" if st.remaining else "complete"
-                break
-            if math.isinf(pending):
-                trigger = "idle"  # robots idle with open tasks: try once more, then stall
-                continue
-            sim.run_until(min(pending, until))
-            continue
-        sim.run_until(ms.next_time(until))
-    executed: dict[str, list[str]] = {r: [] for r in sim.robot_ids}
-    for ev in sim.events:
-        if ev.type == "task.done":
-            executed[ev.robot].append(str(ev.params["task"]))
-    return SimResult(
-        method=method,
-        seed=seed,
-        metrics=sim.metrics(),
-        calc_seconds=ms.calc,
-        executed={r: tuple(t) for r, t in executed.items()},
-        steps=tuple(ms.steps),
-        events=tuple(sim.events),
-        commands=tuple(ms.issued),
-        rejected=tuple(ms.rejected),
-        finished=finished,
-        remaining=tuple(t.id for t in sim.state().remaining),
-        traces=sim.traces(),
-    )
+        if target is not None:
+            ms.sim.run_until(target)
+    return ms.result(method, seed, finished)
