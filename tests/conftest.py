@@ -2,9 +2,23 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
+from typing import Any
 
 _HERE = str(Path(__file__).resolve().parent)
 if _HERE not in sys.path:
     sys.path.insert(0, _HERE)
+
+
+def _reject_constant(name: str) -> object:
+    raise ValueError(f"not strict JSON: {name}")
+
+
+def strict_json(text: str) -> Any:
+    """``json.loads`` that rejects NaN and Infinity (Python's json accepts them; JSON does not).
+
+    Every ``--json`` output the tests read goes through it: ``from conftest import strict_json``.
+    """
+    return json.loads(text, parse_constant=_reject_constant)

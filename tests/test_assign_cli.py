@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import strict_json
 
 from tasking import assign_cli
 from tasking.allocators import ALLOCATOR_NAMES, get_allocator
@@ -61,7 +62,7 @@ def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, 
 def run_json(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, dict]:
     rc, out, err = run([*argv, "--json"], capsys)
     assert err == ""
-    return rc, json.loads(out)
+    return rc, strict_json(out)
 
 
 KEYS = {

@@ -2,6 +2,7 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import strict_json
 
 from tasking.cli import EXIT_INFEASIBLE, _exit_code, main
 from tasking.io import load_instance
@@ -20,7 +21,7 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
 def test_solve_json_has_the_documented_keys(capsys):
     code, out, err = run(capsys, "solve", TWO, "--json")
     assert code == 0, err
-    data = json.loads(out)
+    data = strict_json(out)
     for key in (
         "status",
         "objective",
@@ -41,7 +42,7 @@ def test_solve_json_has_the_documented_keys(capsys):
 
 def test_solve_json_plan_validates(capsys):
     code, out, _ = run(capsys, "solve", TWO, "--json", "--horizon", "1")
-    data = json.loads(out)
+    data = strict_json(out)
     inst = load_instance(TWO)
     plan = Plan(
         status=Status(data["status"]),
@@ -105,7 +106,7 @@ def write(tmp_path, name, data):
 def test_solve_with_commands(capsys, tmp_path):
     cmds = write(tmp_path, "c.json", [{"kind": "assign", "task": "t1", "robot": "a", "within_first": 1}])
     code, out, err = run(capsys, "solve", TWO, "--commands", cmds, "--json")
-    data = json.loads(out)
+    data = strict_json(out)
     assert code == 0, err
     assert data["routes"]["a"][0] == "t1"
     assert data["refused"] == [] and data["lapsed"] == []
@@ -123,21 +124,21 @@ def test_conflicting_commands_exit_2_with_explanation(capsys, tmp_path):
         ],
     )
     code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--on-infeasible", "explain", "--json")
-    data = json.loads(out)
+    data = strict_json(out)
     assert code == 2 and data["status"] == "infeasible"
     assert data["explanation"] == [
         "conflicting command: #2 assign t1 to a",
         "conflicting command: #3 assign t1 to b",
     ]
     code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--json")
-    data = json.loads(out)
+    data = strict_json(out)
     assert code == 0 and data["status"] == "optimal" and "t1" in data["routes"]["a"]
     assert data["lapsed"] == [
         "#0 assign t1 to a within its first 1: overridden by a newer forbid or interrupt"
     ]
     assert len(data["refused"]) == 1 and data["refused"][0].startswith("#3 assign t1 to b")
     code, out, _ = run(capsys, "solve", TWO, "--commands", cmds, "--on-infeasible", "slack", "--json")
-    data = json.loads(out)
+    data = strict_json(out)
     assert code == 0 and len(data["violated"]) == 1
 
 
@@ -162,7 +163,7 @@ def test_bad_commands_are_one_line_errors(capsys, tmp_path, commands, needle):
 def test_mission_with_commands_lapses_after_the_task_is_done(capsys, tmp_path):
     cmds = write(tmp_path, "c.json", [{"kind": "assign", "task": "t4", "robot": "b", "within_first": 1}])
     code, out, _ = run(capsys, "mission", TWO, "--horizon", "1", "--commands", cmds, "--json")
-    data = json.loads(out)
+    data = strict_json(out)
     assert code == 0
     assert data["steps"][0]["executed"]["b"] == ["t4"]
     assert data["steps"][1]["lapsed"] == ["#0 assign t4 to b within its first 1: task t4 is done"]
@@ -180,7 +181,7 @@ def test_stats_json_for_thesis_matches_table_7_1_columns(capsys):
         "--json",
     )
     assert code == 0
-    rows = json.loads(out)
+    rows = strict_json(out)
     assert [r["horizon"] for r in rows] == [1, 2, 3]
     assert [r["cols"] for r in rows] == [940, 978, 1016]
     assert [r["rows"] for r in rows] == [2262, 2952, 3642]
@@ -192,7 +193,7 @@ def test_stats_json_for_thesis_matches_table_7_1_columns(capsys):
 def test_mission_json(capsys):
     code, out, _ = run(capsys, "mission", TWO, "--horizon", "1", "--json")
     assert code == 0
-    data = json.loads(out)
+    data = strict_json(out)
     for key in ("mission_time", "travel_cost", "calc_seconds", "steps", "routes"):
         assert key in data
     done = sorted(t for ts in data["routes"].values() for t in ts)
@@ -231,11 +232,11 @@ def test_thesis_big_m_makes_zero_revenue_infeasible_and_explains_it(capsys, tmp_
         )
     )
     code, out, _ = run(capsys, "solve", str(path), "--formulation", "thesis", "--json")
-    data = json.loads(out)
+    data = strict_json(out)
     assert code == 2 and data["status"] == "infeasible"
     assert any(line.startswith("(5.17)[") for line in data["explanation"])
     code, out, _ = run(capsys, "solve", str(path), "--json")
-    assert code == 0 and json.loads(out)["objective"] == 0.0
+    assert code == 0 and strict_json(out)["objective"] == 0.0
 
 
 def test_events_replay_is_wired_into_the_main_cli(capsys):
@@ -252,7 +253,7 @@ def test_events_replay_is_wired_into_the_main_cli(capsys):
         "--json",
     )
     assert code == 0
-    assert json.loads(out.strip().splitlines()[-1])["summary"]["events"] == 160
+    assert strict_json(out.strip().splitlines()[-1])["summary"]["events"] == 160
     code, out, err = run(capsys, "events", "replay", "missing.jsonl")
     assert code == 1 and "missing.jsonl" in err and len(err.strip().splitlines()) == 1
 
@@ -268,7 +269,7 @@ def _valid(path: str, data: dict) -> None:
 def test_anytime_lns_plans_the_shipped_large_instance(capsys):
     code, out, err = run(capsys, "anytime", LARGE, "--method", "lns", "--time-limit", "0.5", "--json")
     assert code == 0, err
-    data = json.loads(out)
+    data = strict_json(out)
     assert data["status"] == "feasible" and data["backend"] == "lns"
     assert sum(len(r) for r in data["routes"].values()) > 50
     _valid(LARGE, data)
@@ -278,7 +279,7 @@ def test_anytime_portfolio_is_the_default_and_names_its_winner(capsys):
     pytest.importorskip("pyvrp")
     code, out, err = run(capsys, "anytime", TWO, "--time-limit", "0.4", "--json")
     assert code == 0, err
-    data = json.loads(out)
+    data = strict_json(out)
     assert data["backend"] == "portfolio" and data["formulation"].startswith("portfolio:")
     assert data["objective"] == pytest.approx(-29.0)  # the proven optimum of this instance
     _valid(TWO, data)
@@ -287,7 +288,7 @@ def test_anytime_portfolio_is_the_default_and_names_its_winner(capsys):
 def test_anytime_colgen_proves_the_optimum_and_refuses_hard_commands(capsys, tmp_path):
     code, out, err = run(capsys, "anytime", TWO, "--method", "colgen", "--time-limit", "30", "--json")
     assert code == 0, err
-    data = json.loads(out)
+    data = strict_json(out)
     assert data["status"] == "optimal" and data["backend"] == "colgen"
     assert data["objective"] == pytest.approx(-29.0) and data["bound"] == pytest.approx(-29.0)
     _valid(TWO, data)
@@ -307,7 +308,7 @@ def test_anytime_peer_lists_the_commands_it_cannot_express(capsys, tmp_path):
     code, out, err = run(
         capsys, "anytime", TWO, "--method", "pyvrp", "--time-limit", "0.3", "--commands", str(cmds), "--json"
     )
-    data = json.loads(out)
+    data = strict_json(out)
     assert any("group" in line.lower() for line in data["untranslated"]), data["untranslated"]
 
 

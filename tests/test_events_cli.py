@@ -4,6 +4,7 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import strict_json
 
 from tasking.events import Event, event_from_json, write_stream
 from tasking.events.cli import EXIT_INPUT, EXIT_OK, add_parser, run
@@ -46,7 +47,7 @@ def test_replay_prints_the_sent_events_then_a_json_summary():
     assert code == EXIT_OK and err == ""
     lines = out.splitlines()
     events = [event_from_json(line) for line in lines[:-1]]
-    summary = json.loads(lines[-1])["summary"]
+    summary = strict_json(lines[-1])["summary"]
     assert [e.type for e in events[:5]] == [
         "goal.own",
         "goal.own",
@@ -87,7 +88,7 @@ def test_replay_without_rules_or_policies_sends_everything(tmp_path):
     assert code == EXIT_OK
     lines = out.splitlines()
     assert [event_from_json(x).tags for x in lines[:2]] == [("a",), ("a",)]
-    assert json.loads(lines[2])["summary"]["sent"] == 2
+    assert strict_json(lines[2])["summary"]["sent"] == 2
 
 
 def test_until_fires_the_timeouts_after_the_last_event(tmp_path):
@@ -96,7 +97,7 @@ def test_until_fires_the_timeouts_after_the_last_event(tmp_path):
     rules = tmp_path / "r.json"
     rules.write_text(json.dumps({"operators": [{"op": "watchdog", "period": 1.0, "factor": 2}]}))
     _, out, _ = call("events", "replay", str(stream), "--rules", str(rules), "--json")
-    assert json.loads(out.splitlines()[-1])["summary"]["sent"] == 1
+    assert strict_json(out.splitlines()[-1])["summary"]["sent"] == 1
     _, out, _ = call("events", "replay", str(stream), "--rules", str(rules), "--until", "5", "--json")
     lines = out.splitlines()
     assert event_from_json(lines[1]).type == "signOfLife.missing"

@@ -3,6 +3,7 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import strict_json
 
 from tasking.arena import TRACKED, UAV, WHEELED, parse_arena
 from tasking.backends import SolveOptions
@@ -263,7 +264,7 @@ def test_cli_sim_json_events_and_render(tmp_path, capsys):
             "20",
         ]
     )
-    out = json.loads(capsys.readouterr().out)
+    out = strict_json(capsys.readouterr().out)
     assert rc == 0
     for key in ("mission_time", "travel_cost", "calc_seconds", "tasks_done", "victims_found", "routes"):
         assert key in out
@@ -272,7 +273,7 @@ def test_cli_sim_json_events_and_render(tmp_path, capsys):
     assert sum(e.type == "task.done" for e in events) == 20
     assert png.read_bytes()[:4] == b"\x89PNG"
     rc = main(["sim", str(SCEN / "robocup2009.json"), "--allocator", "hungarian", "--json"])
-    assert rc == 0 and json.loads(capsys.readouterr().out)["method"] == "hungarian"
+    assert rc == 0 and strict_json(capsys.readouterr().out)["method"] == "hungarian"
 
 
 @pytest.mark.parametrize(
@@ -298,7 +299,7 @@ def test_cli_commands_file_may_be_a_script(tmp_path, capsys):
     rc = main(
         ["sim", str(SCEN / "robocup2009.json"), "--allocator", "greedy", "--commands", str(script), "--json"]
     )
-    out = json.loads(capsys.readouterr().out)
+    out = strict_json(capsys.readouterr().out)
     assert rc == 0 and "7" not in out["routes"]["uav"] and out["commands"]
     assert math.isfinite(out["mission_time"])
 

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import io
-import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import strict_json
 
 from tasking.cli import main
 from tasking.io import load_instance
@@ -20,8 +20,8 @@ TWO_ROOMS = str(ROOT / "instances" / "two_rooms.json")
 
 def test_stop_when_rooms_separated_returns_a_separated_plan(capsys):
     code = main(["solve", TWO_ROOMS, "--horizon", "9", "--stop-when", "rooms-separated", "--json"])
-    data = json.loads(capsys.readouterr().out)
-    assert code == 0 and data["status"] in ("stopped", "optimal")
+    data = strict_json(capsys.readouterr().out)
+    assert code == 0 and data["status"] == "stopped"  # the rule stopped it (optimal: rule ignored)
     right = {str(k) for k in range(1, 10)}
     rooms = [set(r) <= right or not set(r) & right for r in data["routes"].values()]
     assert all(rooms) and all(data["routes"].values())
@@ -29,8 +29,8 @@ def test_stop_when_rooms_separated_returns_a_separated_plan(capsys):
 
 def test_stop_when_gap(capsys):
     code = main(["solve", TWO_ROOMS, "--horizon", "5", "--stop-when", "gap<50%", "--json"])
-    data = json.loads(capsys.readouterr().out)
-    assert code == 0 and data["status"] in ("stopped", "optimal")
+    data = strict_json(capsys.readouterr().out)
+    assert code == 0 and data["status"] == "stopped" and 0 < data["gap"] < 0.5  # before the proof
 
 
 @pytest.mark.parametrize("rule", ["gap<x", "gap<2", "speed>3", "gap<-1"])
@@ -49,10 +49,10 @@ def test_incumbents_dir_gets_json_and_png(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     out = tmp_path / "inc"
     code = main(["solve", TWO_ROOMS, "--horizon", "3", "--incumbents", str(out), "--json"])
-    plan = json.loads(capsys.readouterr().out)
+    plan = strict_json(capsys.readouterr().out)
     files = sorted(p.name for p in out.iterdir())
     assert code == 0 and files and len(files) % 2 == 0
-    last = json.loads((out / files[-2]).read_text())
+    last = strict_json((out / files[-2]).read_text())
     assert last["objective"] == pytest.approx(plan["objective"])
     assert (out / files[-1]).read_bytes().startswith(b"\x89PNG")
 
@@ -66,7 +66,7 @@ def test_supervise_reads_stop_from_standard_input():
         timeout=300,
         cwd=ROOT,
     )
-    data = json.loads(proc.stdout)
+    data = strict_json(proc.stdout)
     assert proc.returncode == 0
     assert "incumbent 1:" in proc.stderr and "type stop or continue" in proc.stderr
     assert data["status"] == "stopped"  # stopped on the first incumbent shown
@@ -75,5 +75,5 @@ def test_supervise_reads_stop_from_standard_input():
 def test_supervise_continue_runs_to_the_optimum(capsys, monkeypatch):
     monkeypatch.setattr(sys, "stdin", io.StringIO("continue\nnonsense\n"))
     code = main(["solve", TWO_ROOMS, "--horizon", "3", "--supervise", "--json"])
-    data = json.loads(capsys.readouterr().out)
+    data = strict_json(capsys.readouterr().out)
     assert code == 0 and data["status"] == "optimal"
