@@ -5,7 +5,7 @@
     tasking sim SCENARIO.json [--allocator NAME | --horizon P [--backend NAME] [--formulation F]
                               [--time-limit S] [--sync | --async]]
                               [--commands FILE] [--no-supervisor] [--seed S] [--until T]
-                              [--render OUT.png] [--events OUT.jsonl] [--json]
+                              [--render OUT.png] [--events OUT.jsonl] [--mcap OUT.mcap] [--json]
 
 The scenario's own planner, commands, script and agent are the defaults.
 ``--commands FILE`` adds supervisor input: a JSON list of commands (in force
@@ -14,7 +14,8 @@ from the start) or of script entries (``{"at"|"on", ..., "command"}``).
 ``calc_seconds``, ``tasks_done``, ``victims_found``, ``victims_supplied``,
 ``coverage``, ``routes`` (tasks each robot completed, in order) and more
 (:meth:`tasking.sim.SimResult.to_dict`).  ``--events`` writes every emitted
-event in the stream format ``tasking events replay`` reads.
+event in the stream format ``tasking events replay`` reads; ``--mcap`` writes
+the mission for Foxglove (:func:`tasking.sim.mcap.write_mcap`, extra ``mcap``).
 """
 
 from __future__ import annotations
@@ -22,12 +23,15 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tasking.cli_types import integer, number
 from tasking.commands import Command, CommandError, commands_from_json
 from tasking.jsonfile import read_json
 from tasking.sim.world import SimError
+
+if TYPE_CHECKING:
+    from tasking.sim import SimResult, World
 
 __all__ = ["add_parser", "run"]
 
@@ -57,8 +61,22 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--until", type=_nonneg, default=None, metavar="T", help="stop at mission time T")
     p.add_argument("--render", type=Path, default=None, metavar="OUT.png", help="PNG of the driven paths")
     p.add_argument("--events", type=Path, default=None, metavar="OUT.jsonl", help="write the emitted events")
+    p.add_argument(
+        "--mcap", type=Path, default=None, metavar="OUT.mcap", help="write the mission for Foxglove"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     return p
+
+
+def _write_mcap(path: Path, world: World, res: SimResult) -> None:
+    from tasking.sim.mcap import McapUnavailableError, write_mcap
+
+    try:
+        write_mcap(path, world, res)
+    except McapUnavailableError as exc:
+        raise SimError("--mcap", str(exc)) from None
+    except SimError as exc:
+        raise SimError(f"--mcap {path}", exc.problem) from None
 
 
 def _extra_input(path: Path) -> tuple[list[Command], Any]:
@@ -84,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
     from tasking.sim import load_scenario, run_sim
 
     sc = load_scenario(args.scenario)
+    if args.mcap is not None and not args.mcap.parent.is_dir():  # fail before the mission runs
+        raise SimError(f"--mcap {args.mcap}", f"cannot be written (no directory {args.mcap.parent})")
     if args.horizon is args.allocator is sc.planner.horizon is None and (args.backend or args.formulation):
         raise SimError("--backend", "needs --horizon (the scenario uses an instantaneous allocator)")
     if args.allocator is not None and (args.backend or args.formulation or args.time_limit is not None):
@@ -121,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
         from tasking.events.replay import write_stream
 
         write_stream(args.events, res.events)
+    if args.mcap is not None:
+        _write_mcap(args.mcap, sc.world, res)
     if args.render is not None:
         from tasking.arena import render_arena
 
