@@ -142,12 +142,9 @@ from numpy.typing import ArrayLike, NDArray
 from formulations.base import Routes
 from formulations.model import Block, ProblemArrays
 from formulations.requirements import (
-    AssignReq,
-    ExcludeReq,
-    ForbidReq,
-    GroupReq,
     Requirement,
     dominant_tasks,
+    precedence_arrays,
     touched_tasks,
 )
 
@@ -173,7 +170,40 @@ def _integral(values: FloatArray) -> bool:
     return bool(np.all(np.abs(v - np.rint(v)) <= 1e-9 * np.maximum(1.0, np.abs(v))))
 
 
-def route_objective(data: ProblemArrays, routes: Routes) -> float:
+def _release_times(
+    data: ProblemArrays, routes: Routes, prec: tuple[IntArray, IntArray, FloatArray]
+) -> dict[int, float]:
+    """Earliest time each scheduled task may complete because of precedences (least fixed point)."""
+    before, after, lag = prec
+    if not before.size:
+        return {}
+    on = {j for r in routes for j in r}
+    pairs = [
+        (int(a), int(b), float(g))
+        for a, b, g in zip(before, after, lag, strict=True)
+        if int(a) in on and int(b) in on
+    ]
+    release: dict[int, float] = {}
+    for _ in range(sum(len(r) for r in routes) + 1):
+        done: dict[int, float] = {}
+        for i, route in enumerate(routes):
+            row, t = 0, float(data.t_now)
+            for j in route:
+                t = max(t + float(data.E[i, row, j]), float(data.t_min[j]), release.get(j, -math.inf))
+                done[j] = t
+                row = j + 1
+        new: dict[int, float] = {}
+        for a, b, g in pairs:
+            new[b] = max(new.get(b, -math.inf), done[a] + g)
+        if all(new[b] <= release.get(b, -math.inf) + 1e-9 for b in new):
+            return release
+        release = new
+    return release  # a cyclic wait: the routes are infeasible, the figure is what it is
+
+
+def route_objective(
+    data: ProblemArrays, routes: Routes, prec: tuple[IntArray, IntArray, FloatArray] | None = None
+) -> float:
     """Library objective of ``routes`` (:mod:`tasking.plan`), in floats.
 
     Parameters
@@ -182,6 +212,8 @@ def route_objective(data: ProblemArrays, routes: Routes) -> float:
         The problem.
     routes : list of list of int
         Task indices in execution order per robot (routes are assumed valid).
+    prec : (before, after, lag) arrays, optional
+        Precedences: the robot doing ``after`` waits until ``before`` completed ``lag`` ago.
 
     Returns
     -------
@@ -190,6 +222,7 @@ def route_objective(data: ProblemArrays, routes: Routes) -> float:
         lateness of unscheduled tasks) - revenue.
     """
     K, E, t_min, t_max = data.K, data.E, data.t_min, data.t_max
+    release = _release_times(data, routes, prec) if prec is not None else {}
     total = 0.0
     rows = np.zeros(data.n, dtype=np.int64)
     ends = np.full(data.n, float(data.t_now))
@@ -198,7 +231,7 @@ def route_objective(data: ProblemArrays, routes: Routes) -> float:
         row, t = 0, float(data.t_now)
         for j in route:
             arrival = t + float(E[i, row, j])
-            done = max(arrival, float(t_min[j]))
+            done = max(arrival, float(t_min[j]), release.get(j, -math.inf))
             late = max(0.0, done - float(t_max[j]))
             total += float(K[i, row, j]) + data.alpha_idle * (done - arrival) - float(data.revenue[j])
             if late > 0.0:
@@ -276,6 +309,10 @@ class CircuitModel:
         auxiliary solver variables not in ``x``.
     exact : bool
         Scaling is exact (module docstring).
+    prec_before, prec_after, prec_lag : ndarray of int
+        Precedences (scaled lags): ``(PT)`` rows make the robot doing
+        ``after`` wait, ``tbar[after] = max(A, t_min, tbar[before] + lag)``
+        when both are scheduled.
     offset : float
         Constant added to the objective.
     name : str
@@ -321,6 +358,9 @@ class CircuitModel:
     exact: bool
     offset: float = 0.0
     name: str = "circuit"
+    prec_before: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    prec_after: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    prec_lag: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     # ------------------------------------------------------------------ sizes
 
@@ -459,7 +499,8 @@ class CircuitModel:
         if not self.has_objective:
             return 0.0
         xv = np.asarray(x, dtype=np.float64)
-        value = route_objective(self.data, self.routes_of(xv)) + self.offset
+        prec = (self.prec_before, self.prec_after, self.prec_lag / self.scale)
+        value = route_objective(self.data, self.routes_of(xv), prec) + self.offset
         for b in self.col_blocks:
             if b.name.startswith("slack"):
                 value += float(self.c[b.start : b.stop] @ xv[b.start : b.stop])
@@ -532,6 +573,7 @@ class _Rows:
     relax: list[bool] = field(default_factory=list)
     blocks: list[Block] = field(default_factory=list)
     slack: list[float | None] = field(default_factory=list)
+    units: list[int] = field(default_factory=list)
 
     def block(
         self,
@@ -542,7 +584,10 @@ class _Rows:
         relax: bool = True,
         slack: float | None = None,
         axes: tuple[str, ...] = ("cmd",),
+        unit: int = 1,
     ) -> None:
+        """Append rows ``lo <= coefs @ x[cols] <= hi``; ``unit``: solver units per unit of violation."""
+        self.units.append(unit)
         start = self.first + len(self.lo)
         for cols, coefs, lo, hi in rows:
             cc, vv = np.broadcast_arrays(_i64(cols), _i64(coefs))
@@ -674,15 +719,21 @@ class CircuitFormulation:
             e_in[:, 1:, :][:, np.eye(m, dtype=bool)] = np.inf
         earliest = data.t_now + (e_in.min(axis=(0, 1)) if m else np.zeros(0))
         wait_set = (data.t_min > earliest + 1e-9) & np.isfinite(earliest) & (data.alpha_idle > 0)
-        deadline_req = any(isinstance(r, AssignReq) and r.deadline is not None for r in requirements)
+        pb, pa, plag = precedence_arrays(requirements)
+        if pb.size and data.alpha_idle > 0:
+            wait_set = np.ones(m, dtype=bool)  # a robot may wait for another's task
+        plag_s = _i64(np.rint(plag * s))
+        exact = exact and _integral(plag * s)
+        deadline_req = any(r.needs_timing() for r in requirements)
         timing = bool(late.any() or hard.any() or wait_set.any() or deadline_req)
         wait = bool(timing and wait_set.any())
-        within_req = any(
-            isinstance(r, AssignReq) and r.within_first is not None and max(1, r.within_first) < p
-            for r in requirements
-        )
+        within_req = any(r.needs_positions(p) for r in requirements)
         positions = bool(within_req if self.positions is None else self.positions or within_req)
         t_hi = _time_bounds_scaled(data, E_s, tmin_s, tnow_s)
+        if pb.size:
+            e_max = int(E_s[poss].max()) if poss.any() else 0
+            t0 = max(tnow_s, int(tmin_s.max()) if m else tnow_s)
+            t_hi = max(t_hi, t0 + (min(m, n * p) + 1) * max(e_max, int(plag_s.max())))
         cap = can.sum(axis=1) > 0
 
         # ---- x
@@ -701,7 +752,20 @@ class CircuitFormulation:
         c, x_lo, x_hi, x_scale = lay.arrays()
 
         blocks, nnz, aux = _structure(
-            n, m, arc_robot, arc_tail, arc_head, can, cap, positions, timing, wait, hard, late, poss
+            n,
+            m,
+            arc_robot,
+            arc_tail,
+            arc_head,
+            can,
+            cap,
+            positions,
+            timing,
+            wait,
+            hard,
+            late,
+            poss,
+            int(pb.size),
         )
         struct_rows = blocks[-1].stop if blocks else 0
         model = CircuitModel(
@@ -742,6 +806,9 @@ class CircuitFormulation:
             struct_nnz=nnz,
             aux_vars=aux,
             exact=exact,
+            prec_before=pb,
+            prec_after=pa,
+            prec_lag=plag_s,
         )
         out = self.extend(data, _with_objective_scale(model), requirements)
         if self.dominance:
@@ -766,7 +833,7 @@ class CircuitFormulation:
         """
         if not requirements:
             return model
-        n, m, p, s = data.n, data.m, data.horizon, model.scale
+        m, s = data.m, model.scale
         # new commands may undo the dominance of tasks fixed as scheduled (requirements.dominant_tasks)
         v_blk = model.col_block("v")
         lo_v = model.x_lo.copy()
@@ -774,83 +841,11 @@ class CircuitFormulation:
         model = replace(model, x_lo=lo_v)
         lay = _Layout(size=model.num_x)
         rows = _Rows(first=model.num_rows)
-        y0 = model.col_block("y").start
-        arc_of = {
-            (int(i), int(a), int(b)): model.arc_start + k
-            for k, (i, a, b) in enumerate(zip(model.arc_robot, model.arc_tail, model.arc_head, strict=True))
-        }
-        exact = model.exact
-
-        def check(label: str, robots: ArrayLike = (), tasks: ArrayLike = ()) -> None:
-            r, t = _i64(robots), _i64(tasks)
-            if r.size and (r.min() < 0 or r.max() >= n):
-                raise ValueError(f"{label}: robot index out of range 0..{n - 1}")
-            if t.size and (t.min() < 0 or t.max() >= m):
-                raise ValueError(f"{label}: task index out of range 0..{m - 1}")
-
+        index = _CircuitIndex(model, lay, rows)
         for req in requirements:
-            lab, sl = req.label, req.slack
-            if isinstance(req, AssignReq):
-                check(lab, req.robots, [req.task])
-                j = req.task
-                ys = y0 + _i64(req.robots) * m + j
-                within = None if req.within_first is None else max(1, int(req.within_first))
-                if within is not None and within < p:
-                    if not model.has_col_block("pos"):
-                        raise ValueError(
-                            f"{lab}: the model has no slot positions; rebuild it with this requirement"
-                        )
-                    ok = int(lay.add("ok", (1,), ("cmd",), label=lab)[0])
-                    pos = model.col_block("pos").start + j
-                    rows.block(
-                        "(5.27)def",
-                        lab,
-                        [
-                            ([pos, ok], [1, p - within], -math.inf, p),
-                            (np.r_[ok, ys], np.r_[1, -np.ones(ys.size)], -math.inf, 0),
-                        ],
-                        relax=False,
-                    )
-                    rows.block("(5.27)", lab, [([ok], [1], 1, 1)], slack=sl)
-                else:
-                    rows.block("(5.26)", lab, [(ys, 1, 1, 1)], slack=sl)
-                if req.deadline is not None:
-                    if not model.timing:
-                        raise ValueError(
-                            f"{lab}: the model has no completion times; rebuild it with this requirement"
-                        )
-                    dl = float(req.deadline) * s
-                    exact = exact and _integral(np.array([dl]))
-                    tb = model.col_block("tbar").start + j
-                    rows.block("(5.28)", lab, [([tb], [1], -math.inf, float(np.rint(dl)))], slack=sl)
-            elif isinstance(req, ForbidReq):
-                check(lab, req.robots, req.tasks)
-                ys = y0 + _i64(req.robots) * m + _i64(req.tasks)
-                rows.block("(5.29)", lab, [([int(yy)], [1], 0, 0) for yy in ys], slack=sl, axes=("pair",))
-            elif isinstance(req, ExcludeReq):
-                check(lab, req.robots, np.r_[_i64(req.a), _i64(req.b)])
-                out: list[tuple[ArrayLike, ArrayLike, float, float]] = []
-                for i, a, b in zip(_i64(req.robots), _i64(req.a), _i64(req.b), strict=True):
-                    k = arc_of.get((int(i), int(a) + 1, int(b) + 1))
-                    out.append(([] if k is None else [k], [] if k is None else [1], 0, 0))
-                rows.block("(5.34)", lab, out, slack=sl, axes=("pair",))
-            elif isinstance(req, GroupReq):
-                check(lab, (), req.tasks)
-                g = lay.add("g", (n,), ("i",), label=lab)
-                rows.block("(5.33)", lab, [(g, 1, 1, 1)], slack=sl)
-                J = _i64(req.tasks)
-                rows.block(
-                    "(5.32)",
-                    lab,
-                    [
-                        (np.r_[y0 + i * m + J, g[i]], np.r_[np.ones(J.size), -req.min_tasks], 0, math.inf)
-                        for i in range(n)
-                    ],
-                    slack=sl,
-                    axes=("i",),
-                )
-            else:
-                raise TypeError(f"unknown requirement {type(req).__name__}")
+            index.current = req
+            req.circuit(index)
+        exact = model.exact and index.exact
 
         # slack entries, one block per requirement block with slack (bounded by the row's range)
         x_lo_all = np.concatenate([model.x_lo, *lay.lo]) if lay.lo else model.x_lo
@@ -863,7 +858,7 @@ class CircuitFormulation:
             if not local or price[0] is None:
                 continue
             his = []
-            unit = 1
+            unit = rows.units[rows.blocks.index(blk)]
             for r in local:
                 cols, coefs = rows.terms[r]
                 lo_e = float(np.sum(np.where(coefs > 0, coefs * x_lo_all[cols], coefs * x_hi_all[cols])))
@@ -945,6 +940,86 @@ class CircuitFormulation:
         return x
 
 
+class _CircuitIndex:
+    """The circuit model's variables, for :meth:`Requirement.circuit` (:class:`CircuitIndex`)."""
+
+    def __init__(self, model: CircuitModel, lay: _Layout, rows: _Rows) -> None:
+        d = model.data
+        self.model, self.lay, self.rows = model, lay, rows
+        self.n, self.m, self.p, self.scale, self.t_hi = d.n, d.m, d.horizon, model.scale, model.t_hi
+        self.y0 = model.col_block("y").start
+        self.v0 = model.col_block("v").start
+        self.arc_of = {
+            (int(i), int(a), int(b)): model.arc_start + k
+            for k, (i, a, b) in enumerate(zip(model.arc_robot, model.arc_tail, model.arc_head, strict=True))
+        }
+        self.exact = True
+        self.current: Requirement | None = None
+
+    @property
+    def _label(self) -> str:
+        return self.current.label if self.current is not None else "requirement"
+
+    def y(self, robots: IntArray, tasks: IntArray) -> IntArray:
+        return _i64(self.y0 + _i64(robots) * self.m + _i64(tasks))
+
+    def v(self, tasks: IntArray) -> IntArray:
+        return _i64(self.v0 + _i64(tasks))
+
+    def arc(self, robot: int, a: int, b: int) -> int | None:
+        return self.arc_of.get((int(robot), int(a) + 1, int(b) + 1))
+
+    def moves(self, robots: IntArray) -> tuple[IntArray, IntArray, IntArray, IntArray]:
+        md = self.model
+        into = md.arc_head != 0
+        q_all, c_all, conf_all, t_all = [], [], [], []
+        for q, i in enumerate(_i64(robots).tolist()):
+            sel = np.flatnonzero(into & (md.arc_robot == i))
+            q_all.append(np.full(sel.size, q, dtype=np.int64))
+            c_all.append(md.arc_start + sel)
+            conf_all.append(md.arc_tail[sel])
+            t_all.append(md.arc_head[sel] - 1)
+
+        def cat(parts: list[IntArray]) -> IntArray:
+            return _i64(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+
+        return cat(q_all), cat(c_all), cat(conf_all), cat(t_all)
+
+    def tbar(self, task: int) -> int:
+        if not self.model.timing:
+            raise ValueError(
+                f"{self._label}: the model has no completion times; rebuild it with this requirement"
+            )
+        return int(self.model.col_block("tbar").start + task)
+
+    def pos(self, task: int) -> int:
+        if not self.model.has_col_block("pos"):
+            raise ValueError(
+                f"{self._label}: the model has no slot positions; rebuild it with this requirement"
+            )
+        return int(self.model.col_block("pos").start + task)
+
+    def add_var(
+        self, name: str, shape: tuple[int, ...], axes: tuple[str, ...], *, lo: int, hi: int
+    ) -> IntArray:
+        return self.lay.add(name, shape, axes, lo=lo, hi=hi, label=self._label)
+
+    def add_rows(
+        self,
+        name: str,
+        rows: Sequence[tuple[Sequence[int] | IntArray, Sequence[int] | IntArray, float, float]],
+        *,
+        relax: bool = True,
+        axes: tuple[str, ...] = ("cmd",),
+        unit: int = 1,
+    ) -> None:
+        slack = self.current.slack if self.current is not None else None
+        self.rows.block(name, self._label, list(rows), relax=relax, slack=slack, axes=axes, unit=unit)
+
+    def inexact(self) -> None:
+        self.exact = False
+
+
 def _range(model: CircuitModel, name: str) -> range:
     if not model.has_col_block(name):
         return range(0)
@@ -981,6 +1056,7 @@ def _structure(
     hard: BoolArray,
     late: BoolArray,
     poss: BoolArray,
+    n_prec: int = 0,
 ) -> tuple[list[Block], int, int]:
     """Row blocks, variable occurrences and auxiliary variables of the structural constraints.
 
@@ -1017,7 +1093,10 @@ def _structure(
         k_in = int(into.sum())
         add("(T1)", (k_in,), ("arc",), 3 * k_in - int(from_start.sum()))
         add("(T0)", (m,), ("b",), 2 * m + nl)
-        add("(T2)", (m,), ("b",), 2 * m)
+        if n_prec:
+            aux += n_prec  # release time of each precedence
+            add("(PT)", (n_prec, 3), ("prec", "case"), 7 * n_prec)
+        add("(T2)", (m,), ("b",), 2 * m + n_prec)
         if wait:
             add("(W)", (m, 2), ("b", "case"), 6 * m)
         nh = int(hard.sum())

@@ -101,13 +101,10 @@ from numpy.typing import NDArray
 from formulations.base import Routes
 from formulations.model import MilpModel, ModelBuilder, ProblemArrays
 from formulations.requirements import (
-    AssignReq,
-    ExcludeReq,
-    ForbidReq,
-    GroupReq,
     Requirement,
     apply_requirements,
     dominant_tasks,
+    precedence_arrays,
     touched_tasks,
 )
 
@@ -117,12 +114,22 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 
-def time_bounds(data: ProblemArrays) -> tuple[float, float]:
-    r"""Return :math:`(T_{ub}, T_{hi})`, the valid time bounds described above."""
+def time_bounds(data: ProblemArrays, requirements: Sequence[Requirement] = ()) -> tuple[float, float]:
+    r"""Return :math:`(T_{ub}, T_{hi})`, the valid time bounds described above.
+
+    With precedences among ``requirements`` (a robot waits for another's
+    task) a completion is bounded by a chain of at most
+    :math:`N = \min(m, n p)` scheduled tasks, each link a move or a lag:
+    :math:`T_{ub} = t_0 + N \max(\eta_{\max}, \text{lag}_{\max})`.
+    """
     finite = data.possible
     eta_max = float(data.E[finite].max()) if finite.any() else 0.0
     t0 = max(data.t_now, float(data.t_min.max()) if data.m else data.t_now)
     t_ub = t0 + data.horizon * eta_max
+    _, _, lag = precedence_arrays(requirements)
+    if lag.size:
+        chain = min(data.m, data.n * data.horizon)
+        t_ub = max(t_ub, t0 + chain * max(eta_max, float(lag.max())))
     return t_ub, t_ub + eta_max
 
 
@@ -246,8 +253,8 @@ class ExactFormulation:
                     terms.append((r2[r2 >= 0], arc_cols[r2 >= 0], sign))
                 mb.add_rows("(X4)", (pi.size,), ("pair",), terms, lo=0.0)
 
-        force = any(isinstance(r, AssignReq) and r.deadline is not None for r in requirements)
-        self._add_timing(mb, data, f1, fi, fb, arc_cols, arc_i, arc_a, arc_b, v, force)
+        force = any(r.needs_timing() for r in requirements)
+        self._add_timing(mb, data, f1, fi, fb, arc_cols, arc_i, arc_a, arc_b, v, force, requirements)
         model = self.extend(data, mb.build(), requirements)
         if self.dominance:
             fix = dominant_tasks(data, requirements) & poss[:, 0, :].any(axis=0)
@@ -269,7 +276,7 @@ class ExactFormulation:
             lo = model.col_lo.copy()
             lo[vb.start : vb.stop][touched_tasks(requirements, data.m)] = 0.0
             model = replace(model, col_lo=lo)
-        if any(_asymmetric(r, data.n) for r in requirements):
+        if any(not r.symmetric(data.n) for r in requirements):
             for b in model.row_blocks:
                 if b.name == "(X4)":
                     lo = model.row_lo.copy()
@@ -291,6 +298,7 @@ class ExactFormulation:
         arc_b: IntArray,
         v: IntArray,
         force: bool = False,
+        requirements: Sequence[Requirement] = (),
     ) -> None:
         m = data.m
         E = data.E
@@ -303,9 +311,11 @@ class ExactFormulation:
         e_in[:, 1:, :][:, np.eye(m, dtype=bool)] = np.inf
         earliest = t_now + (e_in.min(axis=(0, 1)) if m else np.zeros(0))
         wait_set = (data.t_min > earliest + 1e-9) & np.isfinite(earliest) & (data.alpha_idle > 0)
+        if precedence_arrays(requirements)[0].size and data.alpha_idle > 0:
+            wait_set = np.ones(m, dtype=bool)  # a robot may wait for another's task: charge it
         if not (late_set.any() or hard_set.any() or wait_set.any() or force):
             return
-        _, t_hi = time_bounds(data)
+        _, t_hi = time_bounds(data, requirements)
         tbar = mb.add_cols("tbar", (m,), ("b",), lb=data.t_min, ub=np.maximum(t_hi, data.t_min))
         e1 = E[fi, 0, fb]
         # (T1) first task: tbar_b >= (t_now + eta_i0b) f1_ib
@@ -528,35 +538,18 @@ class ExactFormulation:
 
 def _fix_columns(data: ProblemArrays, model: MilpModel, requirements: Sequence[Requirement]) -> MilpModel:
     """Fix the columns hard requirements rule out (``fix_columns`` in :class:`ExactFormulation`)."""
-    hard = [r for r in requirements if r.slack is None and isinstance(r, ForbidReq | ExcludeReq | AssignReq)]
+    hard = [r for r in requirements if r.slack is None]
     if not hard:
         return model
     index = _ExactIndex(data, model)
     lo, hi = model.col_lo.copy(), model.col_hi.copy()
-    n = data.n
     for req in hard:
-        if isinstance(req, ForbidReq):
-            hi[index.visit(req.robots, req.tasks, None)[1]] = 0.0
-        elif isinstance(req, ExcludeReq):
-            hi[index.arc(req.robots, req.a, req.b)[1]] = 0.0
-        elif isinstance(req, AssignReq):
-            ok = np.zeros(hi.size, dtype=bool)
-            robots = np.array(req.robots, dtype=np.int64)
-            ok[index.visit(robots, np.full(robots.size, req.task), req.within_first)[1]] = True
-            every = np.arange(n, dtype=np.int64)
-            visits = index.visit(every, np.full(n, req.task), None)[1]
-            hi[visits[~ok[visits]]] = 0.0  # the assigned visits are the task's only ones
-            vb = model.col_block("v")
-            lo[vb.start + req.task] = max(lo[vb.start + req.task], 1.0)
+        zero, one = req.fixed_zero(index)
+        hi[zero] = 0.0
+        lo[one] = np.maximum(lo[one], 1.0)
     clash = lo > hi  # an impossible command: leave its infeasibility to the labelled rows
     lo[clash], hi[clash] = model.col_lo[clash], model.col_hi[clash]
     return replace(model, col_lo=lo, col_hi=hi)
-
-
-def _asymmetric(req: Requirement, n: int) -> bool:
-    if isinstance(req, AssignReq):
-        return len(set(req.robots)) != n
-    return not isinstance(req, GroupReq)
 
 
 class _ExactIndex:
@@ -564,10 +557,43 @@ class _ExactIndex:
 
     def __init__(self, data: ProblemArrays, model: MilpModel) -> None:
         self.n, self.m, self.L = data.n, data.m, data.horizon - 1
+        self.K = data.K
         self.f1 = model.col_block("f1").start
         self.f = model.col_block("f").start
+        self.v = model.col_block("v").start
         self.hi = model.col_hi
         self.tbar = model.col_block("tbar").start if model.has_col_block("tbar") else None
+        self.t_hi = (
+            float(model.col_hi[self.tbar : self.tbar + self.m].max(initial=0.0))
+            if self.tbar is not None
+            else 0.0
+        )
+
+    def scheduled(self, tasks: IntArray) -> IntArray:
+        return (self.v + np.asarray(tasks, dtype=np.int64)).astype(np.int64)
+
+    def moves(self, robots: IntArray) -> tuple[IntArray, IntArray, IntArray, IntArray]:
+        n, m = self.n, self.m
+        R = robots.size
+        q0 = np.repeat(np.arange(R, dtype=np.int64), m)
+        b0 = np.tile(np.arange(m, dtype=np.int64), R)
+        c0 = self.f1 + robots[q0] * m + b0
+        lay, qq, aa, bb = (
+            x.reshape(-1)
+            for x in np.meshgrid(
+                np.arange(max(self.L, 0)), np.arange(R), np.arange(m), np.arange(m), indexing="ij"
+            )
+        )
+        cols = self.f + ((lay * n + robots[qq]) * m + aa) * m + bb
+        q = np.concatenate([q0, qq]).astype(np.int64)
+        c = np.concatenate([c0, cols]).astype(np.int64)
+        conf = np.concatenate([np.zeros(q0.size, dtype=np.int64), aa + 1]).astype(np.int64)
+        task = np.concatenate([b0, bb]).astype(np.int64)
+        keep = self.hi[c] > 0
+        return q[keep], c[keep], conf[keep], task[keep]
+
+    def time_bound(self) -> float:
+        return self.t_hi
 
     def _live(self, q: IntArray, cols: IntArray) -> tuple[IntArray, IntArray]:
         keep = self.hi[cols] > 0  # fixed-to-zero columns (impossible moves) add nothing

@@ -169,8 +169,19 @@ def to_cp_model(model: CircuitModel, *, objective: bool = True, assume: bool = F
         for b in range(m):  # (T0)
             when = [~v[b], ~R[b]] if b in R else [~v[b]]
             cp.add_linear_constraint(A[b], tmin[b], tmin[b]).only_enforce_if(when)
+        waits: list[list[Any]] = [[] for _ in range(m)]
+        n_prec = int(model.prec_before.size)
+        if n_prec:  # (PT): release P = tbar[before] + lag when both are scheduled, else 0
+            for a_, b_, lag in zip(
+                model.prec_before.tolist(), model.prec_after.tolist(), model.prec_lag.tolist(), strict=True
+            ):
+                P = cp.new_int_var(0, top + max(0, lag), "")
+                cp.add_linear_constraint(P - tb[a_], lag, lag).only_enforce_if([v[a_], v[b_]])
+                cp.add_linear_constraint(P, 0, 0).only_enforce_if(~v[a_])
+                cp.add_linear_constraint(P, 0, 0).only_enforce_if(~v[b_])
+                waits[b_].append(P)
         for b in range(m):  # (T2)
-            cp.add_max_equality(tb[b], [A[b], tmin[b]])
+            cp.add_max_equality(tb[b], [A[b], tmin[b], *waits[b]])
         if model.wait:  # (W)
             w = xs[model.col_block("w").start :][:m]
             for b in range(m):
