@@ -158,4 +158,3 @@ def test_a_stalled_sim_exits_3(capsys, tmp_path):
     cmds.write_text('[{"kind": "forbid"}]')
     rc, out = _sim(capsys, str(SCEN / "robocup2009.json"), "--allocator", "greedy", "--commands", str(cmds))
     assert out["finished"] == "stalled" and out["remaining"] and rc == 3
-
