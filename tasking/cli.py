@@ -197,6 +197,9 @@ def _parser() -> _Parser:
     assign_cli.add_parser(sub)
     events_cli.add_parser(sub)
     sim_cli.add_parser(sub)
+    from tasking.console import cli as console_cli
+
+    console_cli.add_parser(sub)
     return parser
 
 
@@ -457,6 +460,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from tasking import sim_cli
 
             return sim_cli.run(args)
+        if args.command == "console":
+            from tasking.console import cli as console_cli
+
+            return console_cli.run(args)
         handler = {"solve": _cmd_solve, "anytime": _cmd_anytime, "stats": _cmd_stats, "mission": _cmd_mission}
         return handler[args.command](args)
     except _InputError as exc:

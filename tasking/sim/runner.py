@@ -66,6 +66,8 @@ __all__ = ["SimResult", "SimStep", "prepare_mission", "run_sim"]
 
 FloatArray = NDArray[np.float64]
 _EPS = 1e-9
+_LastPlan = tuple[Instance, dict[str, tuple[str, float]], dict[str, tuple[str, ...]]]
+"""A re-plan's planning instance, the tasks kept by robots serving them, and the planned routes."""
 _REPLAN_EVENTS = frozenset({"victim.found", "victim.missed", "task.unreachable", "robot.stuck"})
 
 
@@ -227,6 +229,8 @@ class _Mission:
         self.seen = 0
         self.idle_key: tuple[frozenset[str], frozenset[str]] = (frozenset(), frozenset())
         self.plan_callback = plan_callback
+        # the last re-plan's instance, kept tasks and routes (estimates for a live view)
+        self.last_plan: _LastPlan | None = None
         self.trigger: str | None = "start"  # the re-plan the next pass makes, if any
         self.external: list[Event] = []  # events from outside the simulator, seen by the next pass
         self.pending_triggers: set[str] = set()  # e.g. "command" for commands issued between passes
@@ -359,6 +363,7 @@ class _Mission:
             routes, status, objective, problems, refused = self._milp(inst, done)
         spent = self.clock() - t0
         self.calc += spent
+        self.last_plan = (inst, dict(keep), {r: tuple(t) for r, t in routes.items()})
         given: dict[str, tuple[str, ...]] = {}
         for rid in self.sim.robot_ids:
             route = tuple(routes.get(rid, ()))
