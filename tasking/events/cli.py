@@ -1,4 +1,6 @@
-"""The ``tasking events`` command: ``tasking events replay STREAM.jsonl --rules R --policies P``.
+"""The ``tasking events`` command: ``replay STREAM.jsonl --rules R --policies P`` and ``import BAG``.
+
+``tasking events import BAG --mapping MAP.json [--out STREAM.jsonl]`` is :mod:`.bag_import`.
 
 :func:`add_parser` adds the command to the main CLI's subparsers and
 :func:`run` executes it: the sent events are printed one JSON per line,
@@ -39,7 +41,7 @@ def _time(text: str) -> float:
 
 
 def add_parser(subparsers: Any) -> None:
-    """Add the ``events`` command (with its ``replay`` subcommand) to an argparse subparsers object."""
+    """Add the ``events`` command (``replay`` and ``import`` subcommands) to an argparse subparsers object."""
     ev = subparsers.add_parser("events", help="event-based communication: replay recorded streams")
     sub = ev.add_subparsers(dest="events_command", required=True)
     rp = sub.add_parser(
@@ -53,6 +55,15 @@ def add_parser(subparsers: Any) -> None:
     rp.add_argument("--start", type=_time, default=None, metavar="T", help="initial clock")
     rp.add_argument("--until", type=_time, default=None, metavar="T", help="end of the stream")
     rp.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    ip = sub.add_parser(
+        "import",
+        help="turn a ROS 2 bag (rosbag2 SQLite3 or MCAP) into an event stream by a mapping file",
+        description="Print the events (one JSON per line) or write them with --out, then a summary.",
+    )
+    ip.add_argument("bag", type=Path, metavar="BAG", help="rosbag2 directory, .db3 or .mcap file")
+    ip.add_argument("--mapping", type=Path, required=True, metavar="MAP.json", help="topics -> events")
+    ip.add_argument("--out", type=Path, default=None, metavar="STREAM.jsonl", help="write the stream here")
+    ip.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
 def _pct(part: int, whole: int) -> str:
@@ -102,6 +113,33 @@ def _cmd_replay(args: argparse.Namespace, out: TextIO) -> int:
     return EXIT_OK
 
 
+def _cmd_import(args: argparse.Namespace, out: TextIO) -> int:
+    from tasking.events.bag_import import BagUnavailableError, import_bag, load_mapping
+    from tasking.events.replay import write_stream
+
+    mapping = load_mapping(args.mapping)
+    try:
+        res = import_bag(args.bag, mapping)
+    except BagUnavailableError as exc:
+        raise EventError("events import", str(exc)) from None
+    if args.out is not None:
+        try:
+            write_stream(args.out, res.events)
+        except OSError as exc:
+            raise EventError(f"--out {args.out}", f"cannot be written ({exc.strerror or exc})") from None
+    else:
+        for ev in res.events:
+            print(event_to_json(ev), file=out)
+    summary = res.to_dict()
+    if args.json:
+        print(json.dumps({"summary": summary}), file=out)
+    else:
+        print(f"summary: {summary['events']} events over {summary['duration']:g} s", file=out)
+        for topic, t in summary["topics"].items():
+            print(f"  {topic} ({t['msgtype']}): {t['messages']} messages, {t['events']} events", file=out)
+    return EXIT_OK
+
+
 def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | None = None) -> int:
     """Execute a parsed ``events`` command; returns the exit code (0 ok, 1 bad input)."""
     stdout = out if out is not None else sys.stdout
@@ -109,6 +147,8 @@ def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | No
     try:
         if args.events_command == "replay":
             return _cmd_replay(args, stdout)
+        if args.events_command == "import":
+            return _cmd_import(args, stdout)
         raise EventError("events", f"unknown subcommand {args.events_command!r}")
     except EventError as exc:
         print(f"tasking events: error: {exc}", file=stderr)
