@@ -841,11 +841,11 @@ class CircuitFormulation:
         model = replace(model, x_lo=lo_v)
         lay = _Layout(size=model.num_x)
         rows = _Rows(first=model.num_rows)
-        index = _CircuitIndex(model, lay, rows)
+        cidx = _CircuitIndex(model, lay, rows)
         for req in requirements:
-            index.current = req
-            req.circuit(index)
-        exact = model.exact and index.exact
+            cidx.current = req
+            req.circuit(cidx)
+        exact = model.exact and cidx.exact
 
         # slack entries, one block per requirement block with slack (bounded by the row's range)
         x_lo_all = np.concatenate([model.x_lo, *lay.lo]) if lay.lo else model.x_lo
@@ -946,6 +946,7 @@ class _CircuitIndex:
     def __init__(self, model: CircuitModel, lay: _Layout, rows: _Rows) -> None:
         d = model.data
         self.model, self.lay, self.rows = model, lay, rows
+        self.K = d.K
         self.n, self.m, self.p, self.scale, self.t_hi = d.n, d.m, d.horizon, model.scale, model.t_hi
         self.y0 = model.col_block("y").start
         self.v0 = model.col_block("v").start

@@ -59,7 +59,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -717,7 +717,7 @@ class RouteLimitReq(Requirement):
             rows = []
             for i in robots.tolist():
                 _q, cols, conf, task = index.moves(np.array([i], dtype=np.int64))
-                C = self.costs
+                C = self.costs if self.costs is not None else getattr(index, "K", None)
                 if C is None:
                     raise ValueError(f"{self.label}: the circuit form needs the route limit's costs")
                 vals = np.asarray(C, dtype=np.float64)[i, conf, task] * s
@@ -739,12 +739,12 @@ class RouteLimitReq(Requirement):
             m, t_hi = index.m, index.t_hi
             R = robots.size
             end = index.add_var("end", (R,), ("i",), lo=0, hi=t_hi)
-            rows = []
+            rows2: list[tuple[Any, Any, float, float]] = []
             for k, i in enumerate(robots.tolist()):
                 for j in range(m):
                     y = index.y(np.array([i], dtype=np.int64), np.array([j], dtype=np.int64))
-                    rows.append(([int(end[k]), index.tbar(j), int(y[0])], [1, -1, -t_hi], -t_hi, math.inf))
-            index.add_rows("(R2)", rows, relax=False, axes=("i_j",))
+                    rows2.append(([int(end[k]), index.tbar(j), int(y[0])], [1, -1, -t_hi], -t_hi, math.inf))
+            index.add_rows("(R2)", rows2, relax=False, axes=("i_j",))
             tt = self.max_time * s
             if abs(tt - round(tt)) > 1e-9 * max(1.0, abs(tt)):
                 index.inexact()

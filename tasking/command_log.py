@@ -51,6 +51,7 @@ from tasking.commands import (
     Resume,
     UnlockTask,
 )
+from tasking.constraints.base import Constraint
 from tasking.instance import Instance, InstanceError, geometric_costs
 
 __all__ = [
@@ -59,6 +60,7 @@ __all__ = [
     "MissionState",
     "ResolvedAssign",
     "ResolvedExclude",
+    "ResolvedForbid",
     "ResolvedGroup",
 ]
 
@@ -69,8 +71,45 @@ IntArray = NDArray[np.int64]
 _EDITS = (AddTask, DeleteTask, ModifyTask, UnlockTask)
 
 
+class _Resolved:
+    """The constraint protocol (:class:`tasking.constraints.ConstraintLike`) for resolved thesis commands.
+
+    They are always hard (their soft forms are cost factors, applied to the
+    instance); their MILP rows come from :meth:`Directives.requirements`.
+    """
+
+    hard: bool = True
+    label: str
+
+    @property
+    def penalty(self) -> float:
+        """Never soft: no price."""
+        return 0.0
+
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        """Breaches in the supervisor's words."""
+        raise NotImplementedError
+
+    def violation(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> float:
+        """Number of breaches."""
+        return float(len(self.check(instance, routes, evaluation)))
+
+    def schedule_precedences(self, instance: Instance) -> tuple[tuple[str, str, float], ...]:
+        """No completion-time couplings."""
+        return ()
+
+
+def _positions(instance: Instance, routes: Mapping[str, Sequence[str]]) -> dict[int, tuple[int, int]]:
+    pos: dict[int, tuple[int, int]] = {}
+    for rid, route in routes.items():
+        i = instance.robot_index(rid)
+        for k, tid in enumerate(route):
+            pos[instance.task_index(tid)] = (i, k)
+    return pos
+
+
 @dataclass(frozen=True)
-class ResolvedAssign:
+class ResolvedAssign(_Resolved):
     """A hard assignment that holds: ``task`` on one of ``robots``."""
 
     task: int
@@ -79,24 +118,77 @@ class ResolvedAssign:
     deadline: float | None
     label: str
 
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        """The task is on an allowed robot, within its slots and by its deadline."""
+        pos = _positions(instance, routes)
+        tid = instance.tasks[self.task].id
+        if self.task not in pos or pos[self.task][0] not in self.robots:
+            return [f"'{self.label}' does not hold: {tid} is not on an allowed robot"]
+        out = []
+        if self.within_first is not None and pos[self.task][1] >= self.within_first:
+            out.append(f"'{self.label}' does not hold: {tid} is task {pos[self.task][1] + 1}")
+        done = evaluation.completion_times[tid]
+        if self.deadline is not None and done > self.deadline + 1e-6:
+            out.append(f"'{self.label}' does not hold: {tid} completes at {done:g}")
+        return out
+
 
 @dataclass(frozen=True)
-class ResolvedGroup:
+class ResolvedGroup(_Resolved):
     """A hard group: one robot takes at least ``k`` of ``tasks``."""
 
     tasks: tuple[int, ...]
     k: int
     label: str
 
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        """Some robot has ``k`` of the tasks."""
+        pos = _positions(instance, routes)
+        counts = [sum(1 for j in self.tasks if pos.get(j, (-1,))[0] == i) for i in range(instance.n)]
+        if max(counts, default=0) < self.k:
+            return [f"'{self.label}' does not hold: no robot has {self.k} of the tasks"]
+        return []
+
 
 @dataclass(frozen=True)
-class ResolvedExclude:
+class ResolvedExclude(_Resolved):
     """Hard exclusions: robot ``robots[q]`` never does ``b[q]`` right after ``a[q]``."""
 
     robots: IntArray
     a: IntArray
     b: IntArray
     label: str
+
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        """No excluded move is made."""
+        banned = {(int(i), int(a), int(b)) for i, a, b in zip(self.robots, self.a, self.b, strict=True)}
+        out = []
+        for rid, route in routes.items():
+            i = instance.robot_index(rid)
+            for t1, t2 in zip(route[:-1], route[1:], strict=False):
+                if (i, instance.task_index(t1), instance.task_index(t2)) in banned:
+                    out.append(f"{rid} does {t1} then {t2} against '{self.label}'")
+        return out
+
+
+@dataclass(frozen=True)
+class ResolvedForbid(_Resolved):
+    """Hard forbidden pairs of one command (forbid or interrupt), after recency."""
+
+    robots: IntArray
+    tasks: IntArray
+    label: str
+
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        """No robot does a task forbidden to it."""
+        banned = set(zip(self.robots.tolist(), self.tasks.tolist(), strict=True))
+        out = []
+        for rid, route in routes.items():
+            i = instance.robot_index(rid)
+            for tid in route:
+                if (i, instance.task_index(tid)) in banned:
+                    out.append(f"{rid} does {tid} against '{self.label}'")
+        return out
 
 
 @dataclass(frozen=True)
@@ -125,6 +217,11 @@ class Directives:
         Labels of the commands, by log position.
     lapsed : tuple of str
         Commands that no longer apply, with the reason.
+    constraints : tuple of Constraint
+        Constraint objects in force (:mod:`tasking.constraints`: precede,
+        same robot, different robots, route limit, users' own), hard or soft.
+    instance : Instance, optional
+        The (edited) instance the log was resolved against.
     """
 
     cost_factor: FloatArray
@@ -138,11 +235,57 @@ class Directives:
     soft_deadlines: tuple[tuple[int, float], ...]
     labels: tuple[str, ...]
     lapsed: tuple[str, ...] = ()
+    constraints: tuple[Constraint, ...] = ()
+    instance: Instance | None = None
 
     @property
     def has_hard(self) -> bool:
         """True when any hard command holds."""
-        return bool(self.forbidden.any() or self.assignments or self.groups or self.exclusions)
+        return bool(
+            self.forbidden.any()
+            or self.assignments
+            or self.groups
+            or self.exclusions
+            or any(c.hard for c in self.constraints)
+        )
+
+    def forbids(self) -> list[ResolvedForbid]:
+        """The hard forbidden pairs, one object per command behind them."""
+        pi, pj = np.nonzero(self.forbidden)
+        src = self.forbid_source[pi, pj]
+        out = []
+        for s_ in np.unique(src):
+            sel = src == s_
+            out.append(
+                ResolvedForbid(pi[sel].astype(np.int64), pj[sel].astype(np.int64), self.labels[int(s_)])
+            )
+        return out
+
+    @property
+    def all_constraints(self) -> tuple[Any, ...]:
+        """Every constraint in force as an object of the constraint protocol, log order.
+
+        The resolved thesis commands (forbid and interrupt pairs, assignments,
+        groups, exclusions) and the :attr:`constraints`; each has ``label``,
+        ``hard``, ``penalty``, ``check``, ``violation`` and
+        ``schedule_precedences``.
+        """
+        items: list[Any] = [
+            *self.forbids(),
+            *self.assignments,
+            *self.groups,
+            *self.exclusions,
+            *self.constraints,
+        ]
+        order = {lab: k for k, lab in enumerate(self.labels)}
+        return tuple(sorted(items, key=lambda c: order.get(c.label, len(order))))
+
+    def precedences(self, instance: Instance | None = None) -> tuple[tuple[str, str, float], ...]:
+        """Completion-time couplings ``(before, after, lag)`` of the constraints in force (hard and soft)."""
+        inst = instance if instance is not None else self.instance
+        if inst is None:
+            return ()
+        return tuple(pr for c in self.constraints for pr in c.schedule_precedences(inst))
 
     def apply(self, instance: Instance) -> Instance:
         """The instance with the soft cost factors and soft deadlines applied."""
@@ -161,14 +304,19 @@ class Directives:
             times=instance.times if not same_times else np.array(instance.costs),
         )
 
-    def requirements(self) -> list[Requirement]:
-        """Index-level constraints of the hard commands, for the formulations."""
+    def requirements(self, instance: Instance | None = None) -> list[Requirement]:
+        """Index-level constraints of the hard commands and the constraint objects, for the formulations.
+
+        Parameters
+        ----------
+        instance : Instance, optional
+            The instance the constraint objects measure against (the prepared
+            one, with soft factors); default: :attr:`instance` with
+            :meth:`apply`.
+        """
         out: list[Requirement] = []
-        pi, pj = np.nonzero(self.forbidden)
-        src = self.forbid_source[pi, pj]
-        for s in np.unique(src):
-            sel = src == s
-            out.append(ForbidReq(label=self.labels[int(s)], robots=pi[sel], tasks=pj[sel]))
+        for f in self.forbids():
+            out.append(ForbidReq(label=f.label, robots=f.robots, tasks=f.tasks))
         for a in self.assignments:
             out.append(
                 AssignReq(
@@ -183,46 +331,31 @@ class Directives:
             out.append(GroupReq(label=g.label, tasks=g.tasks, min_tasks=g.k))
         for e in self.exclusions:
             out.append(ExcludeReq(label=e.label, robots=e.robots, a=e.a, b=e.b))
+        if self.constraints:
+            inst = instance
+            if inst is None:
+                if self.instance is None:
+                    raise ValueError("these directives hold constraint objects: pass the instance")
+                inst = self.apply(self.instance)
+            for c in self.constraints:
+                out.extend(c.requirements(inst))
         return out
 
     def violations(self, instance: Instance, routes: Mapping[str, Sequence[str]]) -> list[str]:
-        """Hard commands that ``routes`` break, checked from the routes alone."""
-        out: list[str] = []
-        pos: dict[int, tuple[int, int]] = {}
-        for rid, route in routes.items():
-            i = instance.robot_index(rid)
-            for k, tid in enumerate(route):
-                j = instance.task_index(tid)
-                pos[j] = (i, k)
-                if self.forbidden[i, j]:
-                    out.append(f"{rid} does {tid} against '{self.labels[self.forbid_source[i, j]]}'")
+        """Hard commands and constraints that ``routes`` break, checked from the routes alone.
+
+        Every object of :attr:`all_constraints` checks itself against the
+        routes' evaluation (with the constraints' precedences).
+        """
         from tasking.plan import evaluate
 
-        ev = evaluate(instance, routes, max(len(r) for r in routes.values()) if routes else 1)
-        for a in self.assignments:
-            tid = instance.tasks[a.task].id
-            if a.task not in pos or pos[a.task][0] not in a.robots:
-                out.append(f"'{a.label}' does not hold: {tid} is not on an allowed robot")
-                continue
-            if a.within_first is not None and pos[a.task][1] >= a.within_first:
-                out.append(f"'{a.label}' does not hold: {tid} is task {pos[a.task][1] + 1}")
-            if a.deadline is not None and ev.completion_times[tid] > a.deadline + 1e-6:
-                out.append(f"'{a.label}' does not hold: {tid} completes at {ev.completion_times[tid]:g}")
-        for g in self.groups:
-            counts = [sum(1 for j in g.tasks if pos.get(j, (-1,))[0] == i) for i in range(instance.n)]
-            if max(counts, default=0) < g.k:
-                out.append(f"'{g.label}' does not hold: no robot has {g.k} of the tasks")
-        banned = {
-            (int(i), int(a), int(b)): e.label
-            for e in self.exclusions
-            for i, a, b in zip(e.robots, e.a, e.b, strict=True)
-        }
-        for rid, route in routes.items():
-            i = instance.robot_index(rid)
-            for t1, t2 in zip(route[:-1], route[1:], strict=False):
-                key = (i, instance.task_index(t1), instance.task_index(t2))
-                if key in banned:
-                    out.append(f"{rid} does {t1} then {t2} against '{banned[key]}'")
+        routes = {r: tuple(ts) for r, ts in routes.items()}
+        p = max((len(r) for r in routes.values()), default=1) or 1
+        ev = evaluate(instance, routes, p, precedences=self.precedences(instance))
+        out: list[str] = []
+        for c in self.all_constraints:
+            if c.hard:
+                out.extend(c.check(instance, routes, ev))
         return out
 
 
@@ -319,6 +452,7 @@ class CommandLog:
         excl: list[ResolvedExclude] = []
         pair_f: list[tuple[IntArray, IntArray, IntArray, float]] = []
         soft_dl: list[tuple[int, float]] = []
+        objects: list[Constraint] = []
         done_set = set(done)
 
         def robots_of(ids: tuple[str, ...] | None, pos: int) -> IntArray:
@@ -401,6 +535,12 @@ class CommandLog:
                     off = aa != bb
                     for i in range(n):
                         pair_f.append((np.full(off.sum(), i), aa[off], bb[off], c.factor))
+            elif isinstance(c, Constraint):
+                reason = c.lapse(instance, done_set)
+                if reason:
+                    lapsed.append(reason)
+                else:
+                    objects.append(c)
             elif isinstance(c, ExcludeSequence):
                 ri = robots_of(c.robots, pos)
                 ab = [(task_of(a, pos), task_of(b, pos)) for a, b in c.pairs]
@@ -450,6 +590,8 @@ class CommandLog:
             soft_deadlines=tuple(soft_dl),
             labels=labels,
             lapsed=tuple(lapsed),
+            constraints=tuple(objects),
+            instance=instance,
         )
 
 

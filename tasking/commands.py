@@ -415,8 +415,13 @@ def command_from_dict(data: Any, where: str = "command") -> Command:
     if not isinstance(data, Mapping):
         raise CommandError(where, f"must be an object, got {type(data).__name__}")
     kind = data.get("kind")
+    from tasking.constraints.kinds import KINDS as CONSTRAINT_KINDS
+
+    if kind in CONSTRAINT_KINDS:
+        return _constraint_from_dict(CONSTRAINT_KINDS[kind], data, where)
     if kind not in KINDS:
-        raise CommandError(f"{where}.kind", f"unknown kind {kind!r}; known: {', '.join(KINDS)}")
+        known = ", ".join([*KINDS, *CONSTRAINT_KINDS])
+        raise CommandError(f"{where}.kind", f"unknown kind {kind!r}; known: {known}")
     extra = sorted(set(data) - _FIELDS[kind] - {"kind", "stamp"})
     if extra:
         raise CommandError(f"{where}.{extra[0]}", f"is not a field of {kind}")
@@ -461,6 +466,38 @@ def command_from_dict(data: Any, where: str = "command") -> Command:
         raise CommandError(f"{where}.task", str(exc)) from None
     except TypeError as exc:
         raise CommandError(where, f"bad arguments for {kind}: {exc}") from None
+
+
+def _constraint_from_dict(cls: type[Command], data: Mapping[str, Any], where: str) -> Command:
+    """A constraint kind (:mod:`tasking.constraints.kinds`) from its JSON form."""
+    from dataclasses import fields as dc_fields
+
+    names = {f.name for f in dc_fields(cls)}
+    extra = sorted(set(data) - names - {"kind"})
+    if extra:
+        raise CommandError(f"{where}.{extra[0]}", f"is not a field of {cls.kind}")
+    args = {k: v for k, v in data.items() if k != "kind"}
+    try:
+        if "robots" in args:
+            args["robots"] = _ids(args["robots"], f"{where}.robots")
+        if "tasks" in args:
+            args["tasks"] = _ids(args["tasks"], f"{where}.tasks")
+        if "tasks" in names and "tasks" not in args:
+            raise CommandError(f"{where}.tasks", "is required")
+        for key in ("before", "after"):
+            if key in names and key not in args:
+                raise CommandError(f"{where}.{key}", "is required")
+        if "hard" in args and not isinstance(args["hard"], bool):
+            raise CommandError(f"{where}.hard", "must be true or false")
+        if "stamp" in args and (isinstance(args["stamp"], bool) or not isinstance(args["stamp"], int)):
+            raise CommandError(f"{where}.stamp", f"must be an integer, got {args['stamp']!r}")
+        return cls(**args)
+    except CommandError as exc:
+        if exc.field.startswith(where):
+            raise
+        raise CommandError(f"{where}.{exc.field}", exc.problem) from None
+    except TypeError as exc:
+        raise CommandError(where, f"bad arguments for {cls.kind}: {exc}") from None
 
 
 def commands_from_json(data: Any) -> list[Command]:

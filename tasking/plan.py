@@ -17,6 +17,13 @@ exactly this, the brute-force search in the tests enumerates it):
 - objective = travel cost + alpha_idle * sum(idle)
   + alpha_late * (sum(lateness) + sum(estimated lateness)) - revenue of the
   scheduled tasks.
+- Precedences ``(before, after, lag)`` (supervisor ``precede`` commands):
+  when both tasks are scheduled, ``after`` completes no earlier than
+  ``lag`` after ``before`` completes; the robot doing ``after`` waits (the
+  wait is idle time and delays its later tasks).  Completion times are the
+  least fixed point of ``completion = max(arrival, t_min, release)``, found
+  by repeated passes over the robots; if it does not settle after as many
+  passes as there are scheduled tasks, the waits are cyclic (a violation).
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ import enum
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -34,6 +42,7 @@ __all__ = [
     "Evaluation",
     "ModelStats",
     "Plan",
+    "Precedence",
     "Status",
     "evaluate",
     "plan_from_routes",
@@ -42,6 +51,9 @@ __all__ = [
 ]
 
 _TOL = 1e-6
+
+Precedence = tuple[str, str, float]
+"""``(before, after, lag)``: task ids and the least time from one completion to the other."""
 
 
 def relative_gap(objective: float, bound: float) -> float:
@@ -102,7 +114,11 @@ class Evaluation:
 
 
 def evaluate(
-    instance: Instance, routes: Mapping[str, Sequence[str]], horizon: int | None = None
+    instance: Instance,
+    routes: Mapping[str, Sequence[str]],
+    horizon: int | None = None,
+    *,
+    precedences: Sequence[Precedence] = (),
 ) -> Evaluation:
     """Compute all figures of ``routes`` and list what is wrong with them.
 
@@ -114,18 +130,18 @@ def evaluate(
         Execution order per robot; robots may be missing (empty route).
     horizon : int, optional
         Most tasks per robot; default ``instance.horizon``.
+    precedences : sequence of (before, after, lag)
+        Completion-time couplings across schedules (module docstring); a
+        pair whose tasks are not both scheduled imposes no wait.
     """
     p = instance.horizon if horizon is None else horizon
     violations: list[str] = []
     K, E = instance.costs, instance.times
-    arrival: dict[str, float] = {}
-    completion: dict[str, float] = {}
-    idle: dict[str, float] = {}
-    late: dict[str, float] = {}
     travel = 0.0
     seen: dict[str, str] = {}
     clean: dict[str, tuple[str, ...]] = {}
-    ends: dict[int, tuple[int, float]] = {}  # robot index -> (row of last config, end time)
+    # the routes in indices: (robot id, robot index, [(task id, task index, cost, time)])
+    legs: list[tuple[str, int, list[tuple[str, int, float, float]]]] = []
     for rid, route in routes.items():
         try:
             i = instance.robot_index(rid)
@@ -136,7 +152,8 @@ def evaluate(
         clean[rid] = route
         if len(route) > p:
             violations.append(f"robot {rid} has {len(route)} tasks, more than the horizon p = {p}")
-        row, t = 0, instance.t_now
+        row = 0
+        steps: list[tuple[str, int, float, float]] = []
         for tid in route:
             try:
                 j = instance.task_index(tid)
@@ -152,19 +169,53 @@ def evaluate(
             if not (math.isfinite(k) and math.isfinite(e)):
                 violations.append(f"robot {rid} cannot move from {where} to task {tid}")
                 k = e = 0.0
+            travel += float(k)
+            steps.append((tid, j, float(k), float(e)))
+            row = j + 1
+        legs.append((rid, i, steps))
+    waits = [(a, b, float(lag)) for a, b, lag in precedences if a in seen and b in seen]
+    release: dict[str, float] = {}
+
+    def schedule() -> tuple[dict[str, float], dict[str, float], dict[int, tuple[int, float]]]:
+        arr: dict[str, float] = {}
+        done: dict[str, float] = {}
+        end: dict[int, tuple[int, float]] = {}
+        for _rid, i, steps in legs:
+            row, t = 0, instance.t_now
+            for tid, j, _k, e in steps:
+                a = t + e
+                arr[tid] = a
+                t = max(a, instance.tasks[j].t_min, release.get(tid, -math.inf))
+                done[tid] = t
+                row = j + 1
+            end[i] = (row, t)
+        return arr, done, end
+
+    arrival, completion, ends = schedule()
+    for _ in range(len(seen) + 1 if waits else 0):
+        new: dict[str, float] = {}
+        for a, b, lag in waits:
+            new[b] = max(new.get(b, -math.inf), completion[a] + lag)
+        if all(v <= release.get(b, -math.inf) for b, v in new.items()):
+            break
+        release = new
+        arrival, completion, ends = schedule()
+    else:
+        if waits:
+            late_pairs = [f"{a}->{b}" for a, b, lag in waits if completion[b] < completion[a] + lag - _TOL]
+            violations.append("cyclic waits: " + ", ".join(late_pairs or [f"{a}->{b}" for a, b, _ in waits]))
+    idle: dict[str, float] = {}
+    late: dict[str, float] = {}
+    for _rid, _i, steps in legs:
+        for tid, j, _k, _e in steps:
             task = instance.tasks[j]
-            arr = t + float(e)
-            done = max(arr, task.t_min)
-            arrival[tid], completion[tid] = arr, done
-            idle[tid] = done - arr
+            done = completion[tid]
+            idle[tid] = done - arrival[tid]
             late[tid] = max(0.0, done - task.t_max)
             if task.hard_deadline and late[tid] > _TOL:
                 violations.append(
                     f"task {tid} misses its hard deadline {task.t_max:g} (completes at {done:g})"
                 )
-            travel += float(k)
-            row, t = j + 1, done
-        ends[i] = (row, t)
     est: dict[str, float] = {}
     for j, task in enumerate(instance.tasks):
         if task.id in seen or math.isinf(task.t_max):
@@ -235,6 +286,9 @@ class Plan:
         Commands violated under the ``slack`` policy, with the total violation.
     lapsed : tuple of str
         Commands that no longer apply (overridden, or about done tasks).
+    precedences : tuple of (before, after, lag)
+        The completion-time couplings the plan was scheduled with (supervisor
+        ``precede`` commands); :func:`validate` recomputes with them.
     """
 
     status: Status
@@ -259,6 +313,7 @@ class Plan:
     refused: tuple[str, ...] = ()
     violated: tuple[tuple[str, float], ...] = ()
     lapsed: tuple[str, ...] = ()
+    precedences: tuple[Precedence, ...] = ()
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready dictionary (``inf``/``nan`` become ``None``)."""
@@ -301,23 +356,47 @@ class Plan:
         }
 
 
-def validate(instance: Instance, plan: Plan, *, rel_tol: float = 1e-6, abs_tol: float = 1e-5) -> list[str]:
+def validate(
+    instance: Instance,
+    plan: Plan,
+    *,
+    rel_tol: float = 1e-6,
+    abs_tol: float = 1e-5,
+    constraints: Sequence[Any] = (),
+) -> list[str]:
     """Check a plan against the instance, recomputing every figure from its routes.
+
+    Parameters
+    ----------
+    instance : Instance
+        The instance the plan was made for (for a planner's result, its
+        prepared instance: :meth:`tasking.planner.Planner.prepare`).
+    plan : Plan
+        The plan; its ``precedences`` shape the recomputed schedule.
+    rel_tol, abs_tol : float
+        Tolerance of the figure comparisons.
+    constraints : sequence of constraint objects, optional
+        Hard constraints to check as well (anything with ``hard``, ``label``
+        and ``check(instance, routes, evaluation)``, e.g.
+        :meth:`tasking.command_log.Directives.constraints`).
 
     Returns
     -------
     list of str
         Every violation found; empty when the plan is valid.  Checks: unknown
         ids, a task scheduled twice, more than p tasks on a robot, impossible
-        moves, missed hard deadlines, and any reported figure (completion
-        times, idle, lateness, travel cost, revenue, objective) that does not
-        match the recomputation (within ``rel_tol`` relative plus ``abs_tol``
-        absolute).
+        moves, missed hard deadlines, cyclic waits, every hard constraint
+        given, and any reported figure (completion times, idle, lateness,
+        travel cost, revenue, objective) that does not match the
+        recomputation (within ``rel_tol`` relative plus ``abs_tol`` absolute).
     """
     if not plan.status.has_plan:
         return [] if not any(plan.routes.values()) else [f"status {plan.status.value} but routes given"]
-    ev = evaluate(instance, plan.routes, plan.horizon)
+    ev = evaluate(instance, plan.routes, plan.horizon, precedences=plan.precedences)
     out = list(ev.violations)
+    for c in constraints:
+        if c.hard:
+            out.extend(c.check(instance, ev.routes, ev))
 
     def close(a: float, b: float) -> bool:
         # abs_tol absorbs the solver's feasibility tolerance (~1e-6 per row) times penalty factors
@@ -353,6 +432,7 @@ def plan_from_routes(
     solve_seconds: float = 0.0,
     bound: float = math.nan,
     message: str = "",
+    precedences: Sequence[Precedence] = (),
 ) -> Plan:
     """A :class:`Plan` whose figures are all recomputed from ``routes``.
 
@@ -372,10 +452,14 @@ def plan_from_routes(
         Most tasks per robot; default ``instance.horizon``.
     status, backend, formulation, solve_seconds, bound, message
         Reported as given; the gap is :func:`relative_gap` of the objective and ``bound``.
+    precedences : sequence of (before, after, lag)
+        Completion-time couplings (supervisor ``precede`` commands) the
+        schedule waits for; kept in the plan for :func:`validate`.
     """
     p = instance.horizon if horizon is None else horizon
     full = {r.id: tuple(routes.get(r.id, ())) for r in instance.robots}
-    ev = evaluate(instance, full, p)
+    prec = tuple((str(a), str(b), float(lag)) for a, b, lag in precedences)
+    ev = evaluate(instance, full, p, precedences=prec)
     return Plan(
         status=status,
         routes=full,
@@ -393,4 +477,5 @@ def plan_from_routes(
         backend=backend,
         solve_seconds=solve_seconds,
         message=message,
+        precedences=prec,
     )

@@ -155,7 +155,34 @@ class Planner:
         state = log.apply_edits(instance)
         edited = state.instance
         directives = log.resolve(edited, {*done, *state.deleted})
-        return Prepared(directives.apply(edited), directives, directives.requirements())
+        planned = directives.apply(edited)
+        return Prepared(planned, directives, directives.requirements(planned))
+
+    def check_constraints(self, prep: Prepared) -> None:
+        """Raise before solving when this planner's formulation cannot enforce a constraint.
+
+        Raises
+        ------
+        tasking.constraints.UnsupportedConstraintError
+            Naming the constraint and the methods that can enforce it.
+        """
+        from formulations.requirements import supported_forms
+        from tasking.constraints import UnsupportedConstraintError, check_methods, methods_for
+
+        check_methods(prep.directives.constraints, self._form)
+        kind = MODEL_KIND[self._form]
+        objects = {c.label: c for c in prep.directives.constraints}
+        for req in prep.requirements:
+            if kind not in supported_forms(req):
+                owner = objects.get(req.label)
+                able = methods_for(owner) if owner is not None else ["exact"]
+                able = [m for m in able if MODEL_KIND.get(m, "") != kind]
+                raise UnsupportedConstraintError(
+                    req.label,
+                    f"the {self._form!r} formulation",
+                    able,
+                    f" ({type(req).__name__} has no {kind} form)",
+                )
 
     def build(
         self,
@@ -206,20 +233,40 @@ class Planner:
             timings, and what the infeasibility policy did.
         """
         prep = self.prepare(instance, commands, done)
-        plan = self._solve_prepared(prep, horizon, prep.requirements, callback, start)
+        self.check_constraints(prep)
         lapsed = prep.directives.lapsed
-        if plan.status is not Status.INFEASIBLE or not prep.requirements:
-            return replace(plan, lapsed=lapsed)
+        refused: list[str] = []
+        reqs = list(prep.requirements)
+        cycle = _cycle(prep, reqs)
+        if cycle and self.on_infeasible == "explain":
+            empty = {r.id: () for r in prep.instance.robots}
+            words = tuple(f"conflicting command: {c}" for c in cycle)
+            return Plan(
+                Status.INFEASIBLE,
+                empty,
+                horizon=prep.instance.horizon if horizon is None else horizon,
+                formulation=self._form,
+                backend=self.backend,
+                explanation=words,
+                lapsed=lapsed,
+                message="the precedences make a cycle",
+            )
+        while cycle and self.on_infeasible == "reject":  # a cycle of orderings is a conflict by definition
+            newest = max(cycle, key=lambda lab: _stamp_of(prep.directives, lab))
+            refused.append(f"{newest}: conflicts with {', '.join(c for c in cycle if c != newest)}")
+            reqs = [r for r in reqs if r.label != newest]
+            cycle = _cycle(prep, reqs)
+        plan = self._solve_prepared(prep, horizon, reqs, callback, start)
+        if plan.status is not Status.INFEASIBLE or not reqs:
+            return replace(plan, lapsed=lapsed, refused=tuple(refused))
         if self.on_infeasible == "slack":
             penalty = _slack_penalty(prep.instance, plan.horizon)
-            soft = [replace(r, slack=penalty) for r in prep.requirements]
+            soft = [r if r.slack is not None else replace(r, slack=penalty) for r in reqs]
             return replace(self._solve_prepared(prep, horizon, soft), lapsed=lapsed)
-        conflict = self.conflict(prep, horizon)
+        conflict = self._conflict(prep, horizon, reqs)
         if self.on_infeasible == "explain":
             words = tuple(f"conflicting command: {c}" for c in conflict) or plan.explanation
             return replace(plan, explanation=words, lapsed=lapsed)
-        refused: list[str] = []
-        reqs = list(prep.requirements)
         while conflict:
             newest = max(conflict, key=lambda lab: _stamp_of(prep.directives, lab))
             refused.append(f"{newest}: conflicts with {', '.join(c for c in conflict if c != newest)}")
@@ -232,8 +279,11 @@ class Planner:
 
     def conflict(self, prep: Prepared, horizon: int | None = None) -> list[str]:
         """A minimal set of command labels whose hard forms cannot all hold."""
-        reqs = prep.requirements
-        candidates = {r.label for r in reqs}
+        cycle = _cycle(prep, prep.requirements)
+        return cycle or self._conflict(prep, horizon, list(prep.requirements))
+
+    def _conflict(self, prep: Prepared, horizon: int | None, reqs: list[Requirement]) -> list[str]:
+        candidates = {r.label for r in reqs if r.slack is None}
         model = self._model(prep, horizon, reqs)
         res = get_backend(self.backend).solve(
             _feasibility(model), replace(self.options, presolve_stats=False)
@@ -241,7 +291,9 @@ class Planner:
         if res.status is not Status.INFEASIBLE:
             return []
         in_iis = {model.row_label(r) for r in res.iis_rows} & candidates
-        if in_iis and self._infeasible(prep, horizon, [r for r in reqs if r.label in in_iis]):
+        if in_iis and self._infeasible(
+            prep, horizon, [r for r in reqs if r.label in in_iis or r.slack is not None]
+        ):
             candidates = in_iis  # the LP conflict already explains it
         return self._minimal_conflict(prep, horizon, reqs, candidates)
 
@@ -250,8 +302,9 @@ class Planner:
     ) -> list[str]:
         # deletion filter, newest first, so the oldest commands explain the conflict
         keep = sorted(candidates, key=lambda lab: _stamp_of(prep.directives, lab), reverse=True)
+        soft = [r for r in reqs if r.slack is not None]  # soft rows never conflict; they stay in
         for lab in list(keep):
-            trial = [r for r in reqs if r.label in keep and r.label != lab]
+            trial = [r for r in reqs if r.label in keep and r.label != lab and r.slack is None] + soft
             if self._infeasible(prep, horizon, trial):
                 keep.remove(lab)
         return sorted(keep, key=lambda lab: _stamp_of(prep.directives, lab))
@@ -306,11 +359,15 @@ class Planner:
             x0 = form.encode(data, model, idx_start)
         res = backend.solve(model, self.options, callback=_Relay() if callback else None, start=x0)
         chosen = getattr(callback, "chosen", None)
+        prec = prep.directives.precedences(instance)
         if res.status is Status.STOPPED and isinstance(chosen, PlanIncumbent):
             # the supervisor stopped on an earlier incumbent than the solver's last one
             idx = [[instance.task_index(t) for t in chosen.routes.get(r.id, ())] for r in instance.robots]
-            plan = _plan_from(instance, data.horizon, form.name, backend.name, model, res, build_seconds, idx)
-            return replace(plan, objective=evaluate(instance, chosen.routes, data.horizon).objective)
+            plan = _plan_from(
+                instance, data.horizon, form.name, backend.name, model, res, build_seconds, idx, prec
+            )
+            ev = evaluate(instance, chosen.routes, data.horizon, precedences=prec)
+            return replace(plan, objective=ev.objective)
         return _plan_from(
             instance,
             data.horizon,
@@ -320,6 +377,7 @@ class Planner:
             res,
             build_seconds,
             form.decode(data, model, res.x) if res.x is not None and res.status.has_plan else None,
+            prec,
         )
 
 
@@ -332,6 +390,7 @@ def _plan_from(
     res: SolverResult,
     build_seconds: float,
     idx_routes: list[list[int]] | None,
+    precedences: Sequence[tuple[str, str, float]] = (),
 ) -> Plan:
     pres = res.presolved
     stats = ModelStats(
@@ -354,7 +413,7 @@ def _plan_from(
         empty = {r.id: () for r in instance.robots}
         return Plan(routes=empty, explanation=explanation, **common)  # type: ignore[arg-type]
     routes = {r.id: tuple(instance.tasks[j].id for j in idx_routes[i]) for i, r in enumerate(instance.robots)}
-    plan = plan_from_routes(instance, routes, horizon)
+    plan = plan_from_routes(instance, routes, horizon, precedences=precedences)
     return replace(
         plan,
         objective=res.objective - _slack_cost(model, res.x),  # the solver's, which validate checks
@@ -389,6 +448,15 @@ def _slack_penalty(instance: Instance, horizon: int) -> float:
 def _feasibility(model: MilpModel) -> MilpModel:
     """The same constraints with a zero objective: any feasible point is optimal."""
     return replace(model, c=np.zeros_like(model.c))
+
+
+def _cycle(prep: Prepared, reqs: Sequence[Requirement]) -> list[str]:
+    """Labels of a cycle among the hard precedences still in ``reqs`` (empty: none)."""
+    from tasking.constraints import precedence_cycle
+
+    live = {r.label for r in reqs if r.slack is None}
+    objs = [c for c in prep.directives.constraints if c.label in live]
+    return precedence_cycle(objs, prep.instance) if objs else []
 
 
 def _stamp_of(directives: Directives, label: str) -> int:
