@@ -23,7 +23,8 @@ const S = {
   arena: null,
   state: null,
   stateWall: 0,          // performance.now() when state arrived
-  events: new Map(),     // id -> event, insertion order ~ time order
+  events: new Map(),     // id -> event
+  eventList: [],         // the same events in arrival order (newest last)
   tags: new Set(),
   filterTags: new Set(), // empty: every tag
   maxAge: Infinity,
@@ -37,6 +38,7 @@ const S = {
   addMode: false,
   robotOrder: new Map(),
   readOnly: false,
+  replayStart: null,
   replayEnd: null,
   ws: null,
   wsRetry: 500,
@@ -194,8 +196,10 @@ function tick() {
   const slider = $("#time-slider");
   const end = S.readOnly ? (S.replayEnd ?? S.state.mission.time) : now;
   slider.max = String(Math.max(0.1, end));
-  if (S.viewTime == null && document.activeElement !== slider) slider.value = slider.max;
-  $("#view-time").textContent = S.viewTime == null ? `live ${clock}` : `viewing ${fmtTime(S.viewTime)}${S.readOnly ? "" : ` (${fmtTime(now - S.viewTime)} ago)`}`;
+  slider.min = String(S.readOnly ? (S.replayStart ?? 0) : 0);
+  if (S.viewTime == null && !S.readOnly && document.activeElement !== slider) slider.value = slider.max;
+  if (S.readOnly) $("#view-time").textContent = `replay at ${fmtTime(S.state.mission.time)} of ${fmtTime(S.replayEnd)}`;
+  else $("#view-time").textContent = S.viewTime == null ? `live ${clock}` : `viewing ${fmtTime(S.viewTime)} (${fmtTime(now - S.viewTime)} ago)`;
   $("#btn-live").classList.toggle("active", S.viewTime == null);
   $("#btn-live").hidden = S.readOnly;
 }
@@ -227,7 +231,7 @@ function eventVisible(ev, tNow) {
 function mapEvents() {
   const tNow = viewNow();
   const out = [];
-  const all = Array.from(S.events.values());
+  const all = S.eventList;
   for (let i = all.length - 1; i >= 0 && out.length < MAX_MAP_EVENTS; i--) {
     const ev = all[i];
     if (ev.location && eventVisible(ev, tNow)) out.push(ev);
@@ -235,11 +239,36 @@ function mapEvents() {
   return out.reverse();
 }
 
+/** What an event says in the mission's terms (its text if it has one). */
+function phrase(ev) {
+  if (ev.text) return ev.text;
+  const p = ev.params || {};
+  const task = p.task != null ? `task ${p.task}` : "its task";
+  const pct = (v) => (typeof v === "number" ? `${Math.round(v <= 1 ? 100 * v : v)} %` : String(v));
+  switch (ev.type) {
+    case "task.started": return `started ${task}`;
+    case "task.done": return p.supplied === true ? `supplied the victim at ${task}` : `finished ${task}`;
+    case "task.unreachable": return `cannot reach ${task}`;
+    case "victim.found": return `found a victim (${task})`;
+    case "victim.missed": return `missed the victim at ${task}`;
+    case "robot.stuck": return "is stuck";
+    case "robot.lost": return "is lost";
+    case "sensor.failure": return "sensor failure";
+    case "battery.level": return p.level != null ? `battery at ${pct(p.level)}` : "battery level";
+    case "battery.empty": return "battery empty, stopped";
+    case "signOfLife": return "is alive";
+    default: {
+      const kv = Object.entries(p).slice(0, 3).map(([k, v]) => `${k} ${typeof v === "object" ? JSON.stringify(v) : v}`);
+      return kv.length ? `${ev.type}: ${kv.join(", ")}` : ev.type;
+    }
+  }
+}
+
 function rowHtml(ev) {
   const tags = (ev.tags || []).map((t) => `<span class="tag">${esc(t)}</span>`).join("");
   return `<span class="t">${fmtTime(ev.time)}</span><span class="crit">${ev.criticality === "error" ? "ERROR" : ev.criticality === "warning" ? "warning" : ""}</span>`
-    + `<span class="who">${esc(ev.robot || "")}</span><span class="what">${esc(ev.text || ev.type)}</span>`
-    + `<span class="ty">${ev.text ? esc(ev.type) : ""}</span><span class="tags">${tags}</span>${ev.image ? '<span class="img-mark" title="has an image">▣</span>' : ""}`;
+    + `<span class="who">${esc(ev.robot || "")}</span><span class="what">${esc(phrase(ev))}</span>`
+    + `<span class="ty">${esc(ev.type)}</span><span class="tags">${tags}</span>${ev.image ? '<span class="img-mark" title="has an image">▣</span>' : ""}`;
 }
 
 function makeRow(ev) {
@@ -258,7 +287,10 @@ let flushQueued = false;
 function addEvent(ev, live) {
   if (S.events.has(ev.id)) return false;
   S.events.set(ev.id, ev);
-  if (S.events.size > MAX_EVENTS) S.events.delete(S.events.keys().next().value);
+  S.eventList.push(ev);
+  if (S.eventList.length > MAX_EVENTS * 1.2) {
+    for (const old of S.eventList.splice(0, S.eventList.length - MAX_EVENTS)) S.events.delete(old.id);
+  }
   let newTag = false;
   for (const t of ev.tags || []) {
     if (!S.tags.has(t)) {
@@ -319,7 +351,7 @@ function flushEvents() {
 function rebuildTimeline() {
   const tl = $("#timeline");
   const tNow = viewNow();
-  const all = Array.from(S.events.values()).filter((ev) => eventVisible(ev, tNow));
+  const all = S.eventList.filter((ev) => eventVisible(ev, tNow));
   all.sort((a, b) => b.time - a.time || b.id - a.id);
   const frag = document.createDocumentFragment();
   for (const ev of all.slice(0, MAX_ROWS)) frag.appendChild(makeRow(ev));
@@ -365,8 +397,8 @@ function showErrorPopup() {
 
 function eventDetailHtml(ev) {
   const params = Object.entries(ev.params || {});
-  return `<div class="ev-title ev-${esc(ev.criticality)}"><b>${esc(ev.type)}</b> · ${esc(ev.criticality)}</div>`
-    + (ev.text ? `<p class="ev-text">${esc(ev.text)}</p>` : "")
+  return `<div class="ev-title ev-${esc(ev.criticality)}"><b>${esc(ev.robot ? `${ev.robot} ` : "")}${esc(phrase(ev))}</b></div>`
+    + `<div class="small muted">${esc(ev.type)} · ${esc(ev.criticality)}</div>`
     + `<div class="small muted">${fmtTime(ev.time)}${ev.robot ? ` · ${esc(ev.robot)}` : ""}`
     + `${ev.location ? ` · at (${ev.location.map((v) => v.toFixed(1)).join(", ")})` : ""} · tags ${(ev.tags || []).map(esc).join(", ") || "none"}</div>`
     + (params.length ? `<table class="params">${params.map(([k, v]) => `<tr><td>${esc(k)}</td><td>${esc(typeof v === "object" ? JSON.stringify(v) : v)}</td></tr>`).join("")}</table>` : "")
@@ -499,7 +531,7 @@ function onMessage(msg) {
     }
     case "query_closed":
       S.queries.open = (S.queries.open || []).filter((q) => q.id !== msg.data.id);
-      if (msg.data.decision) (S.queries.decisions || (S.queries.decisions = [])).push(msg.data.decision);
+      if (msg.data.decision && !msg.data.decision.withdrawn) addDecision({ id: msg.data.id, ...msg.data.decision });
       refreshQueries();
       scheduleRender();
       break;
@@ -513,6 +545,12 @@ function onMessage(msg) {
     default:
       break;
   }
+}
+
+function addDecision(d) {
+  if (!d || d.id == null) return;
+  const list = S.queries.decisions || (S.queries.decisions = []);
+  if (!list.some((x) => x.id === d.id)) list.push(d);
 }
 
 function setConnected(on) {
@@ -572,7 +610,9 @@ async function boot() {
   if (state) setState(state);
   if (state && state.mission.read_only) {
     S.readOnly = true;
-    S.replayEnd = state.mission.time;
+    const rep = state.mission.replay || {};
+    S.replayStart = rep.start ?? 0;
+    S.replayEnd = rep.end ?? state.mission.time;
     setConnected(false);
     await loadEvents({ limit: 20000 });
     refreshQueries();
@@ -894,9 +934,9 @@ async function answerQuery(qel, action, btn) {
   }
   for (const b of qel.querySelectorAll("button")) b.disabled = true;
   const res = await act(`answering the query "${q ? q.description || q.type : id}"`, "POST", `/api/queries/${id}`, body);
-  if (res) {
+  if (res && res.decision) {
     S.queries.open = openQueries().filter((x) => x.id !== id);
-    if (res.decision) (S.queries.decisions || (S.queries.decisions = [])).push(res.decision);
+    addDecision(res.decision);
     refreshQueries();
   } else {
     for (const b of qel.querySelectorAll("button")) b.disabled = false;

@@ -224,8 +224,10 @@ export class MapView {
     for (const tk of state.tasks) {
       if (!tk.location || tk.state === "deleted") continue;
       const [x, y] = tk.location;
-      const risk = tk.at_risk && tk.state !== "done";
-      tasks += `<g data-task="${esc(tk.id)}" data-state="${esc(tk.state)}" class="task task-${esc(tk.state)}${risk ? " at-risk" : ""}${sel.has(tk.id) ? " selected" : ""}">`
+      // Back in time, a task done later is drawn as still to do.
+      const stt = past && (tk.state === "done" || tk.state === "late") && tk.completion != null && tk.completion > t ? "planned" : tk.state;
+      const risk = tk.at_risk && stt !== "done";
+      tasks += `<g data-task="${esc(tk.id)}" data-state="${esc(stt)}" class="task task-${esc(stt)}${risk ? " at-risk" : ""}${sel.has(tk.id) ? " selected" : ""}">`
         + (risk ? `<circle cx="${x}" cy="${-y}" r="0.85" class="risk-ring"/>` : "")
         + `<circle cx="${x}" cy="${-y}" r="0.45" class="task-dot"/>`
         + `<text x="${x}" y="${-y + 0.2}" class="task-label">${esc(tk.id)}</text>`
@@ -266,7 +268,7 @@ export class MapView {
     for (const ev of events) {
       if (!ev.location) continue;
       const [x, y] = ev.location;
-      const s = ev.criticality === "error" ? 0.55 : ev.criticality === "warning" ? 0.45 : 0.3;
+      const s = ev.criticality === "error" ? 0.6 : ev.criticality === "warning" ? 0.48 : 0.22;
       out += `<g data-event="${ev.id}" class="map-event ev-${esc(ev.criticality)}${selected === ev.id ? " selected" : ""}">`
         + `<polygon points="${x},${-y - s - 0.5} ${x + s},${-y - 0.5 + s * 0.7} ${x - s},${-y - 0.5 + s * 0.7}"/>`
         + `<title>${esc(ev.type)} ${fmtTime(ev.time)}${ev.robot ? ` (${esc(ev.robot)})` : ""}</title></g>`;

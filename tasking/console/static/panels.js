@@ -290,7 +290,7 @@ export function renderTasks(container, state, readOnly, selected) {
   if (!container.querySelector("table")) {
     container.innerHTML = `<table class="task-table"><thead></thead><tbody></tbody></table>`;
   }
-  const head = `<tr><th></th><th>task</th><th>state</th><th>robot</th><th>done / est.</th>${readOnly ? "" : robots.map((r) => `<th class="rcol">${esc(r)}</th>`).join("") + "<th></th>"}</tr>`;
+  const head = `<tr><th></th><th>task</th><th>state</th><th>robot</th><th>done / est.</th>${readOnly ? "" : "<th>per robot</th><th></th>"}</tr>`;
   const thead = container.querySelector("thead");
   if (thead._html !== head) {
     thead.innerHTML = head;
@@ -298,19 +298,21 @@ export function renderTasks(container, state, readOnly, selected) {
   }
   const sel = selected || [];
   syncRows(container.querySelector("tbody"), tasks, (t) => {
-    const closed = t.state === "done";
-    const cells = readOnly ? "" : robots.map((r) => {
+    const closed = t.state === "done" || t.state === "late";
+    const dis = closed ? " disabled" : "";
+    const cells = readOnly ? "" : `<td class="acts">${robots.map((r) => {
       const a = assign.has(`${r}|${t.id}`);
       const f = forbid.has(`${r}|${t.id}`) || forbid.has(`${r}|*`) || forbid.has(`*|${t.id}`);
-      return `<td class="rcol"><button data-action="assign" data-robot="${esc(r)}" class="${a ? "on" : ""}"${closed ? " disabled" : ""} title="assign task ${esc(t.id)} to ${esc(r)}">assign</button>`
-        + `<button data-action="forbid" data-robot="${esc(r)}" class="${f ? "on forbid" : ""}"${closed ? " disabled" : ""} title="forbid task ${esc(t.id)} to ${esc(r)}">forbid</button></td>`;
-    }).join("") + `<td><button data-action="delete" title="delete task ${esc(t.id)}"${closed ? " disabled" : ""}>delete</button></td>`;
+      return `<span class="rb${t.robot === r ? " current" : ""}"><span class="rn">${esc(r)}</span>`
+        + `<button data-action="assign" data-robot="${esc(r)}" class="${a ? "on" : ""}"${dis} title="assign task ${esc(t.id)} to ${esc(r)}">assign</button>`
+        + `<button data-action="forbid" data-robot="${esc(r)}" class="${f ? "on forbid" : ""}"${dis} title="forbid task ${esc(t.id)} to ${esc(r)}">forbid</button></span>`;
+    }).join("")}</td><td><button data-action="delete" title="delete task ${esc(t.id)}"${dis}>delete</button></td>`;
     const order = sel.indexOf(t.id);
     const html = `<td>${readOnly ? "" : `<input type="checkbox" data-select-task="${esc(t.id)}"${order >= 0 ? " checked" : ""} title="select for group / exclude sequence">`}${order >= 0 ? `<sup>${order + 1}</sup>` : ""}</td>`
-      + `<td><b>${esc(t.id)}</b> <span class="muted small">${esc(t.type)}</span></td>`
-      + `<td><span class="st st-${esc(t.state)}">${esc(t.state)}</span>${t.at_risk && !closed ? ' <span class="badge error">at risk</span>' : ""}</td>`
+      + `<td><b>${esc(t.id)}</b><div class="muted small">${esc(t.type)}</div></td>`
+      + `<td><span class="st st-${esc(t.state)}">${esc(t.state)}</span>${t.at_risk && !closed ? '<div><span class="badge error">at risk</span></div>' : ""}</td>`
       + `<td>${esc(t.robot || "—")}</td>`
-      + `<td class="small">${fmtTime(t.completion)}${t.t_max != null && Number.isFinite(t.t_max) ? ` <span class="muted">/ due ${fmtTime(t.t_max)}</span>` : ""}</td>` + cells;
+      + `<td class="small">${fmtTime(t.completion)}${t.t_max != null && Number.isFinite(t.t_max) ? `<div class="${t.at_risk && !closed ? "bad" : "muted"}">due ${fmtTime(t.t_max)}</div>` : ""}</td>` + cells;
     return { key: String(t.id), tag: "tr", html, cls: `task-row row-${t.state}${t.at_risk && !closed ? " at-risk" : ""}`, attrs: { "data-task-row": t.id } };
   });
 }
@@ -318,8 +320,8 @@ export function renderTasks(container, state, readOnly, selected) {
 export function renderPrefer(container, state) {
   const robots = state.robots.map((r) => r.id);
   const types = Array.from(new Set(state.tasks.map((t) => t.type))).sort();
-  const html = `<table class="prefer-table"><thead><tr><th>task type</th>${robots.map((r) => `<th>${esc(r)}</th>`).join("")}</tr></thead><tbody>`
-    + types.map((ty) => `<tr><td>${esc(ty)}</td>${robots.map((r) => `<td><button data-action="prefer" data-robot="${esc(r)}" data-type="${esc(ty)}" title="${esc(r)} should prefer ${esc(ty)} tasks">prefer</button>`
+  const html = `<table class="prefer-table"><thead><tr><th>robot</th>${types.map((ty) => `<th>${esc(ty)} tasks</th>`).join("")}</tr></thead><tbody>`
+    + robots.map((r) => `<tr><td>${esc(r)}</td>${types.map((ty) => `<td><button data-action="prefer" data-robot="${esc(r)}" data-type="${esc(ty)}" title="${esc(r)} should prefer ${esc(ty)} tasks">prefer</button>`
       + `<button data-action="defer" data-robot="${esc(r)}" data-type="${esc(ty)}" title="${esc(r)} should defer ${esc(ty)} tasks">defer</button></td>`).join("")}</tr>`).join("")
     + `</tbody></table>`;
   if (container._html !== html) {
@@ -374,8 +376,12 @@ export function renderPolicies(container, pol, tags, readOnly) {
     + `</tbody></table>`
     + (readOnly ? "" : `<button type="submit" data-action="apply-policies">apply</button>`)
     + `</form>`
-    + `<h3>Event types (Table 4.1)</h3><table class="pol-types"><thead><tr><th>event type</th><th>result</th><th></th></tr></thead><tbody>`
-    + (pol.table || []).map((r) => `<tr class="${r.conflict ? "conflict" : ""}"><td>${esc(r.event_type)}</td><td>${esc(r.policy)}</td><td>${r.conflict ? `<b class="warn">conflict</b> ${esc(r.marked || "")}` : esc(r.marked || "")}</td></tr>`).join("")
+    + `<h3>Event types (Table 4.1)</h3><table class="pol-types"><thead><tr><th>event type</th><th>Table 4.1</th><th>goes to you</th></tr></thead><tbody>`
+    + (pol.table || []).map((r) => {
+      const eff = r.policy === "D" ? pol.default : r.policy;
+      return `<tr class="${r.conflict ? "conflict" : ""}" data-event-type="${esc(r.event_type)}"><td>${esc(r.event_type)}</td><td>${esc(r.marked || r.policy)}${r.conflict ? ' <b class="warn">conflict</b>' : ""}</td>`
+        + `<td>${eff === "S+" ? "yes" : '<span class="muted">no (suppressed)</span>'}${r.policy === "D" ? ' <span class="muted small">by default</span>' : ""}</td></tr>`;
+    }).join("")
     + `</tbody></table>`
     + (conflicts.length ? `<p class="small warn">${conflicts.length} event type(s) with conflicting tag policies${pol.mode === "ask" ? ": you will be asked" : ""}.</p>` : "")
     + (pol.robots ? `<p class="small muted">robots run policy version ${Object.entries(pol.robots).map(([r, v]) => `${esc(r)} ${esc(v)}${v !== pol.version ? " (outdated)" : ""}`).join(", ")}</p>` : "");
