@@ -37,6 +37,7 @@ solve, waiting for exactly that answer).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time as _time
@@ -72,7 +73,7 @@ from tasking.events.errors import EventError
 from tasking.events.event import Criticality, Event
 from tasking.events.policies import PolicyManager, PolicySet
 from tasking.events.tags import TagRegistry
-from tasking.instance import Instance
+from tasking.instance import Instance, Task
 from tasking.plan import evaluate
 from tasking.planner import PlanCallback, Planner
 from tasking.queries.conflicts import QueryConflictResolver
@@ -195,35 +196,46 @@ class _SolveHook:
             self.supervisor.close()
 
 
-def _directive_key(d: Directives) -> tuple[Any, ...]:
-    """What a set of directives means, without the labels (to compare two resolutions)."""
-    return (
-        d.cost_factor.tobytes(),
-        d.forbidden.tobytes(),
-        d.interrupted.tobytes(),
-        tuple((a.task, a.robots, a.within_first, a.deadline) for a in d.assignments),
-        tuple((g.tasks, g.k) for g in d.groups),
-        tuple((e.robots.tobytes(), e.a.tobytes(), e.b.tobytes()) for e in d.exclusions),
-        tuple((r.tobytes(), a.tobytes(), b.tobytes(), f) for r, a, b, f in d.pair_factors),
-        d.soft_deadlines,
-    )
+def _meaning(value: Any) -> Any:
+    """What a resolution means, without labels or log positions (to compare two resolutions)."""
+    if isinstance(value, np.ndarray):
+        return (value.shape, value.dtype.str, value.tobytes())
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return tuple(
+            (f.name, _meaning(getattr(value, f.name)))
+            for f in dataclasses.fields(value)
+            if "label" not in f.name and "source" not in f.name and f.name != "lapsed"
+        )
+    if isinstance(value, list | tuple):
+        return tuple(_meaning(v) for v in value)
+    return value
 
 
-def _footprint(d: Directives) -> np.ndarray:
-    """Robot x task pairs a (single-command) resolution touches."""
-    mask = np.array(d.forbidden | (d.cost_factor != 1.0), dtype=bool)
-    mask[np.asarray(d.interrupted, dtype=bool), :] = True
-    for a in d.assignments:
-        mask[list(a.robots), a.task] = True
-    for g in d.groups:
-        mask[:, list(g.tasks)] = True
-    for e in d.exclusions:
-        mask[e.robots, e.a] = True
-        mask[e.robots, e.b] = True
-    for r, a, b, _f in d.pair_factors:
-        mask[r, a] = True
-        mask[r, b] = True
+def _footprint(d: Directives) -> np.ndarray | None:
+    """Robot x task pairs a (single-command) resolution touches; ``None`` if it cannot be told."""
+    try:
+        mask = np.array(d.forbidden | (d.cost_factor != 1.0), dtype=bool)
+        mask[np.asarray(d.interrupted, dtype=bool), :] = True
+        for a in d.assignments:
+            mask[list(a.robots), a.task] = True
+        for g in d.groups:
+            mask[:, list(g.tasks)] = True
+        for e in d.exclusions:
+            mask[e.robots, e.a] = True
+            mask[e.robots, e.b] = True
+        for r, a, b, _f in d.pair_factors:
+            mask[r, a] = True
+            mask[r, b] = True
+    except (AttributeError, TypeError, IndexError, ValueError):
+        return None
     return mask
+
+
+def _all_done(c: Command, done: set[str]) -> bool:
+    """A forbid or prefer that names only tasks that are done (or deleted) and no task type."""
+    if isinstance(c, Forbid | Prefer) and c.tasks is not None and c.task_types is None:
+        return all(t in done for t in c.tasks)
+    return False
 
 
 class LiveMission:
@@ -381,6 +393,7 @@ class LiveMission:
             r.id: [[0.0, r.position[0], r.position[1]]] for r in ms.sim.state().robots
         }
         self._plan_seen = 0
+        self._task_defs: dict[str, Task] = {t.id: t for t in world.tasks}  # deleted ones stay listed
         self._estimates: dict[str, float] = {}
         self._directives: Directives | None = None
         self._directive_robots: tuple[str, ...] = ()
@@ -652,15 +665,15 @@ class LiveMission:
             if self.finished is not None or self.stopped:
                 raise SimError("mission", f"is over ({self.status}); no more commands")
             out = []
-            for c in cmds:
-                cid = self._next_command
-                self._next_command += 1
-                o = CommandOutcome(cid, self.sim.time, c.label, command_to_dict(c), "pending")
-                self._outcomes[cid] = o
-                self._commands[cid] = c
-                out.append(o)
-            with self._inbox_lock:
-                self._inbox_commands.extend((o.id, c) for o, c in zip(out, cmds, strict=True))
+            with self._inbox_lock:  # ids are also given by query answers (false positives)
+                for c in cmds:
+                    cid = self._next_command
+                    self._next_command += 1
+                    o = CommandOutcome(cid, float(self.sim.time), c.label, command_to_dict(c), "pending")
+                    self._outcomes[cid] = o
+                    self._commands[cid] = c
+                    out.append(o)
+                    self._inbox_commands.append((cid, c))
             self.version += 1
         for o in out:
             self._notify("command", o.to_dict())
@@ -676,7 +689,10 @@ class LiveMission:
             acks, self._inbox_log = self._inbox_log, []
         ms = self.mission
         for ack in acks:
-            self._engine.push(replace(ack, time=max(ack.time, self._engine.clock)))
+            # a policy-conflict query carries its event's tags, criticality tag included; the policy
+            # manager adds that tag again and the conflict query it would raise refuses duplicates
+            own = tuple(t for t in ack.tags if not t.startswith("criticality."))
+            self._engine.push(replace(ack, time=max(ack.time, self._engine.clock), tags=own))
         for event_type, answer in answers:
             try:
                 self.policies.resolve(event_type, answer)
@@ -685,6 +701,7 @@ class LiveMission:
             except EventError:
                 continue
         changed: list[CommandOutcome] = []
+        self._task_defs.update(self.sim.tasks)
         for cid, c in cmds:
             stamp = len(ms.issued) + len(ms.rejected)
             c = replace(c, stamp=stamp)
@@ -704,8 +721,15 @@ class LiveMission:
             self._outcomes[cid] = o
             changed.append(o)
         if evs:
-            ms.external.extend(evs)
+            late = []
             for ev in evs:
+                # an event older than the clock when processed (the mission moved on since it was
+                # queued) is stamped with the clock; its own time stays in params.reported_time
+                if ev.time < self._engine.clock:
+                    ev = replace(ev, time=self._engine.clock, params={**ev.params, "reported_time": ev.time})
+                late.append(ev)
+            ms.external.extend(late)
+            for ev in late:
                 self._engine.push(ev)
         for o in changed:
             self._notify("command", o.to_dict())
@@ -742,9 +766,14 @@ class LiveMission:
                 status, reason = "refused", text or "conflicts with older hard commands"
             elif c.label not in in_log:
                 status, reason = "lapsed", "about no open task"
-            elif c.label in lapsed or any(k.startswith(c.label) for k in lapsed):
-                key = next(k for k in lapsed if k.startswith(c.label))
-                status, reason = "lapsed", lapsed[key]
+            elif c.label in lapsed:
+                text = lapsed[c.label][len(c.label) :].lstrip(": ")
+                if text.startswith("overridden by a newer"):
+                    status, reason = "replaced", text  # the recency rule, as command_log words it
+                else:
+                    status, reason = "lapsed", text
+            elif _all_done(c, done):
+                status, reason = "lapsed", "its tasks are done"
             elif full is not None:
                 newer = self._replaced_by(c, log, inst, done, full)
                 if newer is not None:
@@ -759,24 +788,28 @@ class LiveMission:
     def _replaced_by(
         self, c: Command, log: CommandLog, inst: Instance, done: set[str], full: Directives
     ) -> str | None:
-        """The newer command that makes ``c`` ineffective under the recency rule, if any."""
+        """The newer command that makes ``c`` ineffective under the recency rule, if any.
+
+        ``c`` is replaced when removing it leaves the resolution unchanged while
+        a newer command covers every robot-task pair ``c`` touches.
+        """
         try:
             without = log.without({c.label}).resolve(inst, done)
-            if _directive_key(without) != _directive_key(full):
+            if _meaning(without) != _meaning(full):
                 return None
             mine = _footprint(CommandLog((c,)).resolve(inst, done))
         except CommandError:
             return None
-        if not mine.any():
+        if mine is None or not mine.any():
             return None
         for other in reversed(log.commands):
-            if (other.stamp or 0) <= (c.stamp or 0):
+            if (other.stamp or 0) <= (c.stamp or 0) or isinstance(other, _EDIT_KINDS):
                 continue
             try:
                 theirs = _footprint(CommandLog((other,)).resolve(inst, done))
             except CommandError:
                 continue
-            if not (mine & ~theirs).any():
+            if theirs is not None and not (mine & ~theirs).any():
                 return other.label
         return None
 
@@ -815,7 +848,7 @@ class LiveMission:
         with self._inbox_lock:
             cid = self._next_command
             self._next_command += 1
-            o = CommandOutcome(cid, self.sim.time, c.label, command_to_dict(c), "pending", "false positive")
+            o = CommandOutcome(cid, float(self.sim.time), c.label, command_to_dict(c), "pending", "false positive")
             self._outcomes[cid] = o
             self._commands[cid] = c
             self._inbox_commands.append((cid, c))
@@ -853,8 +886,8 @@ class LiveMission:
             d = self.queries.veto(query_id, value)
         else:
             raise QueryError(f"body.{key}", "unknown field; use answer, confirm or veto")
-        with self._lock:
-            self.version += 1
+        self.version += 1  # no mission lock: the driver may be inside the solve this answer stops
+        self._notify("changed", None)
         return d
 
     def query_closed(self, query_id: int) -> bool:
@@ -979,6 +1012,7 @@ class LiveMission:
                     if status is not None:
                         self.finished = "time limit" if status == "until" else status
                         break
+                    self._maybe_snapshot()
                     if target is None:
                         continue
                     self._target = target
@@ -1000,8 +1034,10 @@ class LiveMission:
             self.queries.poll()
             self._sample_paths()
             self.version += 1
-            if self.sim.time - self._last_snapshot_time >= self.snapshot_every - _EPS or self.finished:
+            if self.finished:
                 self.record_snapshot()
+            else:
+                self._maybe_snapshot()
             if self.finished:
                 self._record_logs()
             reached = self.sim.time
@@ -1012,6 +1048,7 @@ class LiveMission:
         """New simulator events into the event pipeline (in time order)."""
         new = self.sim.events[self._seen_sim :]
         self._seen_sim = len(self.sim.events)
+        self._task_defs.update(self.sim.tasks)
         for ev in new:
             self._engine.push(ev)
         if len(self._batch) >= 200:
@@ -1039,6 +1076,10 @@ class LiveMission:
     def _sample_paths(self) -> None:
         now = self.sim.time
         for r in self.sim.state().robots:
+            cur = r.route[0] if r.route and r.phase != "idle" else None
+            since = self._since.get(r.id)
+            if cur is not None and (since is None or since[0] != cur):
+                self._since[r.id] = (cur, now)  # no task.started seen (yet): from when it is known
             path = self._paths[r.id]
             last = path[-1]
             if math.hypot(r.position[0] - last[1], r.position[1] - last[2]) > 0.05:
@@ -1097,6 +1138,11 @@ class LiveMission:
     def arena_json(self) -> dict[str, Any]:
         """The ``GET /api/arena`` body."""
         return arena_json(self.world.arena, self.name)
+
+    def _maybe_snapshot(self) -> None:
+        if self.sim.time - self._last_snapshot_time >= self.snapshot_every - _EPS:
+            self._sample_paths()
+            self.record_snapshot()
 
     def record_snapshot(self) -> None:
         """Record the current state into the log (for replay)."""
@@ -1161,7 +1207,8 @@ class LiveMission:
                 }
             )
         tasks = []
-        for tid, t in {**{t.id: t for t in self.world.tasks}, **sim.tasks}.items():
+        self._task_defs.update(sim.tasks)
+        for tid, t in self._task_defs.items():
             deleted = tid in sim.deleted
             done = tid in sim.done
             completion = sim.done.get(tid) if done else self._estimates.get(tid) if tid in planned else None
