@@ -30,7 +30,9 @@ def sc():
 
 @pytest.fixture
 def live(sc):
-    m = LiveMission(sc.world, allocator="greedy", name=sc.name, config=replace(sc.config, random_victims=3), t_veto=5.0)
+    m = LiveMission(
+        sc.world, allocator="greedy", name=sc.name, config=replace(sc.config, random_victims=3), t_veto=5.0
+    )
     yield m
     m.close()
 
@@ -58,7 +60,15 @@ def test_arena_and_state_contents(live):
         assert st["mission"]["time"] == 8.0 and st["mission"]["status"] == "running"
         assert [r["id"] for r in st["robots"]] == ["wheeled", "tracked", "uav"]
         robot = st["robots"][0]
-        assert set(robot) >= {"position", "phase", "route", "current_task", "health", "last_sign_of_life", "path"}
+        assert set(robot) >= {
+            "position",
+            "phase",
+            "route",
+            "current_task",
+            "health",
+            "last_sign_of_life",
+            "path",
+        }
         assert len(st["tasks"]) >= 20 and st["mission"]["replans"][0]["trigger"] == "start"
         assert any(t["state"] == "done" for t in st["tasks"])
         assert st["plan"]["routes"].keys() == {"wheeled", "tracked", "uav"}
@@ -66,7 +76,11 @@ def test_arena_and_state_contents(live):
         assert len(ev["events"]) == 2 and all(e["robot"] == "wheeled" for e in ev["events"])
         assert "task" in ev["tags"]
         assert c.get("/api/events?criticality=bad").status_code == 400
-        assert c.get("/openapi.json").json()["paths"].keys() >= {"/api/state", "/api/commands", "/api/policies"}
+        assert c.get("/openapi.json").json()["paths"].keys() >= {
+            "/api/state",
+            "/api/commands",
+            "/api/policies",
+        }
 
 
 def test_command_round_trip_with_outcomes(live):
@@ -85,7 +99,13 @@ def test_command_round_trip_with_outcomes(live):
         assert r.status_code == 200 and [o["status"] for o in r.json()["outcomes"]] == ["pending"] * 5
         live.advance(3.5)
         got = {o["id"]: o for o in get(c, "/api/commands")["outcomes"]}
-        assert [got[k]["status"] for k in range(1, 6)] == ["in_force", "refused", "replaced", "in_force", "lapsed"]
+        assert [got[k]["status"] for k in range(1, 6)] == [
+            "in_force",
+            "refused",
+            "replaced",
+            "in_force",
+            "lapsed",
+        ]
         assert got[2]["reason"] and got[3]["reason"] == f"replaced by {got[4]['label']}"
         assert get(c, "/api/state")["commands"] == list(got.values())
 
@@ -112,7 +132,11 @@ def test_query_answered_before_and_after_its_deadline(live):
     with TestClient(create_app(live)) as c:
         live.advance(6.2)  # a victim is found at 6.14: an AV object-recognition query
         (q,) = get(c, "/api/queries")["open"]
-        assert q["mode"] == "AV" and q["suggestion"] == "victim" and q["deadline"] == pytest.approx(q["time"] + 5)
+        assert (
+            q["mode"] == "AV"
+            and q["suggestion"] == "victim"
+            and q["deadline"] == pytest.approx(q["time"] + 5)
+        )
         assert c.post(f"/api/queries/{q['id']}", json={"maybe": 1}).status_code == 400
         assert c.post(f"/api/queries/{q['id']}", json={"answer": "dragon"}).status_code == 400
         r = c.post(f"/api/queries/{q['id']}", json={"confirm": True})
@@ -169,10 +193,16 @@ def test_token_required_off_localhost(live):
         body = {"kind": "resume", "robot": "uav"}
         assert c.get("/api/state").status_code == 200
         assert c.post("/api/commands", json=body).status_code == 403
-        assert c.post("/api/commands", json=body, headers={"Authorization": "Bearer wrong-token"}).status_code == 403
+        assert (
+            c.post("/api/commands", json=body, headers={"Authorization": "Bearer wrong-token"}).status_code
+            == 403
+        )
         assert c.post("/api/mission/pause").status_code == 403
         assert c.put("/api/policies", json={}).status_code == 403
-        assert c.post("/api/commands", json=body, headers={"Authorization": f"Bearer {TOKEN}"}).status_code == 200
+        assert (
+            c.post("/api/commands", json=body, headers={"Authorization": f"Bearer {TOKEN}"}).status_code
+            == 200
+        )
         assert c.post(f"/api/mission/pause?token={TOKEN}").status_code == 200
         with pytest.raises(WebSocketDisconnect), c.websocket_connect("/api/stream") as ws:
             ws.receive_json()
@@ -182,9 +212,10 @@ def test_token_required_off_localhost(live):
 
 def test_websocket_checks_its_origin(live):
     with TestClient(create_app(live, allowed_origins=("http://localhost:9000",))) as c:
-        with pytest.raises(WebSocketDisconnect), c.websocket_connect(
-            "/api/stream", headers={"origin": "http://evil.example"}
-        ) as ws:
+        with (
+            pytest.raises(WebSocketDisconnect),
+            c.websocket_connect("/api/stream", headers={"origin": "http://evil.example"}) as ws,
+        ):
             ws.receive_json()
         for origin in ("http://testserver", "http://localhost:9000"):
             with c.websocket_connect("/api/stream", headers={"origin": origin}) as ws:
@@ -248,3 +279,11 @@ def test_replay_is_read_only(sc, tmp_path):
                 assert getattr(c, method)(url, json={}).status_code == 405, url
     finally:
         rep.close()
+
+
+def test_export_mcap(live):
+    pytest.importorskip("mcap")
+    with TestClient(create_app(live)) as c:
+        live.advance(10.0)
+        r = c.get("/api/export.mcap")
+        assert r.status_code == 200 and r.content.startswith(b"\x89MCAP")

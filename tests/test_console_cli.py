@@ -33,7 +33,10 @@ ROOT = Path(__file__).resolve().parent.parent
         (["console", "--replay", "nowhere.sqlite"], "nowhere.sqlite"),
         (["console", "--replay", "x.sqlite", "--allocator", "greedy"], "--allocator: does not apply"),
         (["console", SCENARIO, "--token", "short"], "--token: must have at least 8"),
-        (["console", SCENARIO, "--allocator", "greedy", "--backend", "highs"], "--allocator: cannot be combined"),
+        (
+            ["console", SCENARIO, "--allocator", "greedy", "--backend", "highs"],
+            "--allocator: cannot be combined",
+        ),
         (["console", SCENARIO, "--policies", "nope.json"], "nope.json"),
         (["console", SCENARIO, "--speed", "0"], "--speed"),
     ],

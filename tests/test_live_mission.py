@@ -65,7 +65,9 @@ def test_agrees_with_run_sim_when_driven_to_the_end_without_interaction(sc):
             live.advance(t)
         res = live.result()
         assert res.executed == ref.executed and res.finished == ref.finished
-        assert [(s.trigger, dict(s.routes)) for s in res.steps] == [(s.trigger, dict(s.routes)) for s in ref.steps]
+        assert [(s.trigger, dict(s.routes)) for s in res.steps] == [
+            (s.trigger, dict(s.routes)) for s in ref.steps
+        ]
         assert res.metrics.mission_time == pytest.approx(ref.metrics.mission_time, abs=1e-9)
         assert res.invalid_steps == ()
     finally:
@@ -81,7 +83,9 @@ class _BrokenPlanner(Planner):
 
 
 def test_every_executed_plan_is_validated_and_an_invalid_one_is_reported(sc):
-    live = mission(sc, allocator=None, planner=_BrokenPlanner(backend="highs"), horizon=1, incumbent_queries=False)
+    live = mission(
+        sc, allocator=None, planner=_BrokenPlanner(backend="highs"), horizon=1, incumbent_queries=False
+    )
     try:
         live.advance(1.0)
         snap = live.snapshot()
@@ -98,8 +102,14 @@ def test_bad_commands_raise_naming_the_field_and_change_nothing(sc):
         live.advance(3.0)
         before = json.dumps(live.snapshot(), sort_keys=True)
         bad = [
-            ({"kind": "forbid", "robots": ["nobody"], "tasks": ["12"]}, "commands[0].robots: no robot 'nobody'"),
-            ([{"kind": "resume", "robot": "uav"}, {"kind": "assign", "task": "99"}], "commands[1].task: no task"),
+            (
+                {"kind": "forbid", "robots": ["nobody"], "tasks": ["12"]},
+                "commands[0].robots: no robot 'nobody'",
+            ),
+            (
+                [{"kind": "resume", "robot": "uav"}, {"kind": "assign", "task": "99"}],
+                "commands[1].task: no task",
+            ),
             ({"kind": "forbid", "task_types": ["dance"]}, "commands[0].task_types"),
             ({"kind": "jump"}, "commands[0].kind"),
             ({"kind": "delete_task", "task": "10"}, "commands[0].task: no open task '10'"),  # done at t=2
@@ -230,9 +240,8 @@ def test_incumbent_queries_stop_executes_that_incumbent(sc):
         assert step.status == "stopped" and not step.violations
         first = live.queries.log.decisions(INCUMBENT_TYPE)[0]
         assert first.answer == "stop"
-        routes = first.state.get("routes") if "routes" in first.state else None
-        if routes is not None:
-            assert {r: tuple(v) for r, v in routes.items() if v} == {r: v for r, v in step.routes.items() if v}
+        shown = {r: tuple(v) for r, v in first.state["routes"].items() if v}  # the incumbent's payload
+        assert shown == {r: v for r, v in step.routes.items() if v}
     finally:
         live.close()
 

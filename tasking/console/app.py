@@ -444,12 +444,15 @@ def create_app(
 
         @app.get("/api/export.mcap", tags=["mission"], summary="The mission so far as MCAP (Foxglove)")
         def export_mcap() -> Response:
-            from tasking.sim import mcap  # type: ignore[attr-defined]
+            from tasking.sim import mcap
 
             result = live.result()
             with tempfile.TemporaryDirectory() as tmp:
                 out = Path(tmp) / "mission.mcap"
-                mcap.write_mcap(out, live.world, result)
+                try:
+                    mcap.write_mcap(out, live.world, result)
+                except ImportError as exc:  # the mcap extra is missing
+                    raise HTTPException(501, str(exc)) from None
                 data = out.read_bytes()
             return Response(
                 data,
