@@ -49,6 +49,18 @@ instance's costs; hard forbid/interrupt and exclude-sequence become
 impossible moves; a hard assignment makes its task mandatory on its robots,
 within its first slots and by its deadline.  Hard groups are not supported
 (:class:`UnsupportedCommandError`).
+
+Constraint objects (:mod:`tasking.constraints`) are honoured through their
+forms: a hard route limit and a hard different-robots set make the routes
+that break them infeasible (route-level form), as does a hard precedence
+whose two tasks a route takes in the wrong order; everything else
+(precedences across robots, same-robot sets, users' constraints, and every
+soft constraint) is scored on the whole plan: the plan is evaluated exactly
+with the precedences' waits, each breach of a hard constraint's ``check``
+costs like a missing mandatory task (so the search leaves such plans, and
+a final plan with one is refused), and a soft constraint adds ``penalty``
+times its ``violation``.  The returned plan meets every hard constraint
+and lists the soft ones it violates in ``Plan.violated``.
 """
 
 from __future__ import annotations
@@ -57,6 +69,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -147,6 +160,7 @@ class _Problem:
             K[e.robots, e.a + 1, e.b] = _INF
         E = np.where(np.isfinite(K), E, _INF)
         self.K, self.E = K, E
+        self._constraint_forms(instance, directives, d.K)
         self.rev = np.asarray(d.revenue, dtype=np.float64)
         self.t_min, self.t_max = d.t_min, d.t_max
         self.t_now = float(d.t_now)
@@ -154,7 +168,9 @@ class _Problem:
         self.has_pos = bool((self.max_pos < self.p).any())
         no_idle = self.a_idle == 0 or bool((d.t_min <= d.t_now).all())
         no_late = self.a_late == 0 or not bool(np.isfinite(d.t_max).any())
-        self.timeless = no_idle and no_late and not bool(np.isfinite(self.hard_by).any())
+        self.timeless = (
+            no_idle and no_late and not bool(np.isfinite(self.hard_by).any()) and not self.time_limits
+        )
         self.est_tasks = np.isfinite(d.t_max) & (self.a_late > 0)
         self.has_est = bool(self.est_tasks.any())
         finite = K[np.isfinite(K)]
@@ -187,11 +203,73 @@ class _Problem:
             tuple[FloatArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray],
         ] = {}
 
+    def _constraint_forms(self, instance: Instance, directives: Any, K0: FloatArray) -> None:
+        """Sort the constraint objects into route-level rules and whole-plan checks (module docstring)."""
+        from tasking.constraints import DifferentRobots, Precede, RouteLimit
+
+        self.instance = instance
+        self.cons = tuple(directives.constraints)
+        self.prec = directives.precedences(instance)
+        self.K0 = np.where(np.isfinite(K0), K0, 0.0)
+        self.sets: list[frozenset[int]] = []  # hard different-robots sets
+        self.cost_limits: dict[int, float] = {}
+        self.time_limits: dict[int, float] = {}
+        self.orders: list[tuple[int, int]] = []  # hard precedences: on one route, before comes first
+        self.plan_hard: list[Any] = []
+        self.plan_soft: list[Any] = []
+        for c in self.cons:
+            if not c.hard:
+                self.plan_soft.append(c)
+            elif isinstance(c, DifferentRobots):
+                self.sets.append(
+                    frozenset(instance.task_index(t) for t in c.tasks if t in instance._index["tasks"])
+                )
+            elif isinstance(c, RouteLimit) and not self.prec:
+                for rid in c.robots or [r.id for r in instance.robots]:
+                    i = instance.robot_index(rid)
+                    if c.max_cost is not None:
+                        self.cost_limits[i] = min(self.cost_limits.get(i, _INF), c.max_cost)
+                    if c.max_time is not None:
+                        self.time_limits[i] = min(self.time_limits.get(i, _INF), c.max_time)
+            else:
+                if isinstance(c, Precede):
+                    self.orders.append((instance.task_index(c.before), instance.task_index(c.after)))
+                self.plan_hard.append(c)
+        self.whole = bool(self.prec or self.plan_hard or self.plan_soft)
+
+    def _rules_ok(self, i: int, tasks: Sequence[int], end: float) -> bool:
+        """The route-level forms of the hard constraint objects."""
+        if self.sets:
+            on = set(tasks)
+            if any(len(on & s) > 1 for s in self.sets):
+                return False
+        if self.orders:
+            at = {j: k for k, j in enumerate(tasks)}
+            if any(a in at and b in at and at[b] < at[a] for a, b in self.orders):
+                return False
+        lim = self.cost_limits.get(i)
+        if lim is not None:
+            row, cost = 0, 0.0
+            for j in tasks:
+                cost += float(self.K0[i, row, j])
+                row = j + 1
+            if cost > lim + 1e-6:
+                return False
+        tl = self.time_limits.get(i)
+        return not (tl is not None and tasks and end > tl + 1e-6)
+
     # ------------------------------------------------------------------ routes
     def route(self, i: int, tasks: Sequence[int]) -> _Route | None:
         """Schedule ``tasks`` on robot ``i``; ``None`` if a hard rule breaks."""
         if len(tasks) > self.p:
             return None
+        r = self._route(i, tasks)
+        rules = self.sets or self.orders or self.cost_limits or self.time_limits
+        if r is not None and rules and not self._rules_ok(i, r.tasks, r.end):
+            return None
+        return r
+
+    def _route(self, i: int, tasks: Sequence[int]) -> _Route | None:
         if self.timeless:
             return self._route_timeless(i, tasks)
         Ki, Ei = self._lists(i)
@@ -493,11 +571,42 @@ class _Problem:
         return out
 
     def total(self, routes: Sequence[_Route]) -> tuple[float, int]:
-        """(objective incl. penalties, number of mandatory tasks left out)."""
+        """(objective incl. penalties, number of mandatory tasks left out and hard breaches)."""
         scheduled = self.scheduled(routes)
         missing = int((self.mandatory & ~scheduled).sum())
+        if self.whole:  # waits and whole-plan constraints: score the plan exactly
+            obj, bad = self.exact(routes)
+            missing += bad
+            return obj + self.big * missing, missing
         obj = sum(r.cost for r in routes) + float(self.est_vector(routes, scheduled).sum())
         return obj + self.big * missing, missing
+
+    def ids(self, routes: Sequence[_Route]) -> dict[str, tuple[str, ...]]:
+        inst = self.instance
+        return {rb.id: tuple(inst.tasks[j].id for j in routes[i].tasks) for i, rb in enumerate(inst.robots)}
+
+    def exact(self, routes: Sequence[_Route]) -> tuple[float, int]:
+        """Objective with the precedences' waits plus soft penalties, and the number of hard breaches."""
+        from tasking.plan import evaluate
+
+        inst = self.instance
+        ids = self.ids(routes)
+        ev = evaluate(inst, ids, self.p, precedences=self.prec)
+        bad = len(ev.violations) + sum(len(c.check(inst, ids, ev)) for c in self.plan_hard)
+        pen = sum(c.penalty * c.violation(inst, ids, ev) for c in self.plan_soft)
+        return ev.objective + pen, bad
+
+    def violated(self, routes: Sequence[_Route]) -> tuple[tuple[str, float], ...]:
+        """Soft constraints the plan violates, with the amount."""
+        from tasking.plan import evaluate
+
+        if not self.plan_soft:
+            return ()
+        inst = self.instance
+        ids = self.ids(routes)
+        ev = evaluate(inst, ids, self.p, precedences=self.prec)
+        out = ((c.label, float(c.violation(inst, ids, ev))) for c in self.plan_soft)
+        return tuple((lab, v) for lab, v in out if v > 1e-9)
 
     def scheduled(self, routes: Sequence[_Route]) -> BoolArray:
         s = np.zeros(self.m, dtype=np.bool_)
@@ -760,8 +869,9 @@ def anytime_plan(
             formulation="anytime",
             solve_seconds=clock() - t0,
             message=msg,
+            precedences=pb.prec,
         )
-        return replace(plan, lapsed=prep.directives.lapsed)
+        return replace(plan, lapsed=prep.directives.lapsed, violated=pb.violated(sol))
 
     # --- initial routes: the start (feasible prefixes), then regret insertion
     init: list[_Route] = []

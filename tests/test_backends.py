@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 import pytest
-from brute_force import brute_force
+from tasking.testing.brute_force import brute_force
 from hypothesis import given
 from hypothesis import strategies as st
-from strategies import instances, property_settings, time_window_instances
+from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 from formulations.model import Block, MilpModel, ModelBuilder
 from tasking.backends import (

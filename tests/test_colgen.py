@@ -14,9 +14,9 @@ from itertools import count
 
 import numpy as np
 import pytest
-from brute_force import brute_force, is_separable
+from tasking.testing.brute_force import brute_force, is_separable
 from hypothesis import given
-from strategies import instances, property_settings, time_window_instances
+from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 from formulations.routes import MAX_TASKS, route_cost, solve_routes
 from tasking.colgen import colgen_plan

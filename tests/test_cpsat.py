@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from strategies import instances, property_settings, time_window_instances
+from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 from formulations.circuit import CircuitFormulation, CircuitModel, route_objective
 from formulations.exact import ExactFormulation

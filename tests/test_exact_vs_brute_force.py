@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 import pytest
-from brute_force import brute_force
+from tasking.testing.brute_force import brute_force
 from hypothesis import given, settings
-from strategies import instances, property_settings, thesis_big_m_ok, thesis_instances, time_window_instances
+from tasking.testing.strategies import instances, property_settings, thesis_big_m_ok, thesis_instances, time_window_instances
 
 from tasking.backends import SolveOptions
 from tasking.instance import Instance, Robot, Task

@@ -23,8 +23,8 @@ from tasking.local_search import (
 )
 from tasking.plan import Plan, Status, evaluate, plan_from_routes, validate
 from tasking.planner import Planner
-from tests.brute_force import brute_force
-from tests.strategies import instances, seeded_instance, time_window_instances
+from tasking.testing.brute_force import brute_force
+from tasking.testing.strategies import instances, seeded_instance, time_window_instances
 
 
 class FakeClock:

@@ -10,9 +10,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
-from brute_force import brute_force, feasible_routes
+from tasking.testing.brute_force import brute_force, feasible_routes
 from hypothesis import HealthCheck, given, settings
-from strategies import instances, time_window_instances
+from tasking.testing.strategies import instances, time_window_instances
 
 from tasking.commands import Assign, Command, ExcludeSequence, Forbid, Group
 from tasking.families import generate

@@ -1,10 +1,17 @@
-"""Hypothesis strategies that build valid random instances directly.
+"""Hypothesis strategies that build valid random instances and command sets directly.
 
 Every drawn value is already valid (no filtering, no ``assume``): costs are
 integers in ``[1, 20]`` per robot, so matrices are asymmetric and the robots
 heterogeneous; some moves may be impossible (``inf``); revenues are integers
 in ``[0, 40]``.  Instances come with a planning horizon drawn in ``1..4``
 (``Instance.horizon``), which the tests pass on explicitly.
+
+:func:`small_instances` draws instances the brute force solves quickly
+under constraints (at most 3 robots, 4 tasks, horizon 3, time windows
+sometimes), and :func:`command_sets` draws supervisor commands of every kind
+for an instance, hard and soft, conflicting ones included (an assignment
+and a forbid of the same pair, precedences that make a cycle, a same-robot
+and a different-robots set over the same tasks, a route limit nobody meets).
 """
 
 from __future__ import annotations
@@ -15,10 +22,15 @@ import numpy as np
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
+from tasking.commands import Assign, Command, ExcludeSequence, Forbid, Group
+from tasking.constraints import DifferentRobots, Precede, RouteLimit, SameRobot
 from tasking.instance import Instance, Robot, Task
 
 __all__ = [
+    "COMMAND_KINDS",
+    "command_sets",
     "instances",
+    "small_instances",
     "property_settings",
     "seeded_instance",
     "strictly_metric",
@@ -35,14 +47,13 @@ def property_settings(max_examples: int | None = None) -> settings:
     time), and the size/speed health checks off (the instances are drawn
     directly, never filtered).  ``None`` keeps hypothesis's example count.
     """
-    extra = {} if max_examples is None else {"max_examples": max_examples}
-    return settings(
+    base = settings(
         deadline=None,
         derandomize=True,
         database=None,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-        **extra,
     )
+    return base if max_examples is None else settings(base, max_examples=max_examples)
 
 
 @st.composite
@@ -69,10 +80,11 @@ def instances(
     impossible: bool = True,
     revenue: tuple[int, int] = (0, 40),
     separate_times: bool | None = None,
+    min_tasks: int = 0,
 ) -> Instance:
     """Instances without time windows (``t_min = 0``, ``t_max = inf``)."""
     n = draw(st.integers(1, max_robots))
-    m = draw(st.integers(0, max_tasks))
+    m = draw(st.integers(min_tasks, max(min_tasks, max_tasks)))
     p = draw(st.integers(1, max_horizon))
     K = draw(_matrix(n, m, impossible=impossible))
     sep = draw(st.booleans()) if separate_times is None else separate_times
@@ -109,11 +121,11 @@ def _task_with_window(draw: st.DrawFn, j: int) -> Task:
 
 @st.composite
 def time_window_instances(
-    draw: st.DrawFn, *, max_robots: int = 3, max_tasks: int = 5, max_horizon: int = 4
+    draw: st.DrawFn, *, max_robots: int = 3, max_tasks: int = 5, max_horizon: int = 4, min_tasks: int = 0
 ) -> Instance:
     """Instances with time windows, optional hard deadlines, idle/lateness penalties."""
     n = draw(st.integers(1, max_robots))
-    m = draw(st.integers(0, max_tasks))
+    m = draw(st.integers(min_tasks, max(min_tasks, max_tasks)))
     p = draw(st.integers(1, max_horizon))
     K = draw(_matrix(n, m))
     E = draw(_matrix(n, m, impossible=False)) if draw(st.booleans()) else None
@@ -241,3 +253,147 @@ def seeded_instance(seed: int, n: int, m: int, p: int, *, windows: bool = False)
         alpha_late=5.0,
         horizon=p,
     )
+
+
+COMMAND_KINDS = (
+    "assign",
+    "forbid",
+    "group",
+    "exclude_sequence",
+    "precede",
+    "same_robot",
+    "different_robots",
+    "route_limit",
+)
+"""Kinds :func:`command_sets` draws from (the thesis's constraint commands and the constraint objects)."""
+
+
+@st.composite
+def small_instances(
+    draw: st.DrawFn,
+    *,
+    max_robots: int = 3,
+    max_tasks: int = 4,
+    max_horizon: int = 3,
+    windows: bool | None = None,
+    min_tasks: int = 0,
+) -> Instance:
+    """Instances small enough for the constrained brute force (coupled search).
+
+    With ``windows`` (drawn when ``None``) tasks get time windows and hard
+    deadlines as in :func:`time_window_instances`, otherwise none.
+    """
+    tw = draw(st.booleans()) if windows is None else windows
+    if tw:
+        return draw(
+            time_window_instances(
+                max_robots=max_robots, max_tasks=max_tasks, max_horizon=max_horizon, min_tasks=min_tasks
+            )
+        )
+    return draw(
+        instances(max_robots=max_robots, max_tasks=max_tasks, max_horizon=max_horizon, min_tasks=min_tasks)
+    )
+
+
+@st.composite
+def _command(draw: st.DrawFn, instance: Instance, kind: str) -> Command:
+    robots = [r.id for r in instance.robots]
+    tasks = [t.id for t in instance.tasks]
+    hard = draw(st.integers(0, 3)) > 0  # hard three times in four
+    if kind == "assign":
+        return Assign(
+            task=draw(st.sampled_from(tasks)),
+            robot=draw(st.one_of(st.none(), st.sampled_from(robots))),
+            within_first=draw(st.one_of(st.none(), st.integers(1, 2))),
+            deadline=draw(st.one_of(st.none(), st.integers(5, 60).map(float))),
+            hard=hard,
+        )
+    if kind == "forbid":
+        return Forbid(
+            robots=tuple(draw(st.lists(st.sampled_from(robots), min_size=1, max_size=2, unique=True))),
+            tasks=tuple(draw(st.lists(st.sampled_from(tasks), min_size=1, max_size=2, unique=True))),
+            hard=hard,
+        )
+    pair = draw(st.lists(st.sampled_from(tasks), min_size=2, max_size=2, unique=True))
+    if kind == "group":
+        many = draw(st.lists(st.sampled_from(tasks), min_size=2, max_size=min(3, len(tasks)), unique=True))
+        return Group(
+            tasks=tuple(many), min_tasks=draw(st.one_of(st.none(), st.integers(1, len(many)))), hard=hard
+        )
+    if kind == "exclude_sequence":
+        return ExcludeSequence(pairs=((pair[0], pair[1]),), hard=hard)
+    if kind == "precede":
+        lag = float(draw(st.sampled_from([0, 0, 2, 5])))
+        return Precede(before=pair[0], after=pair[1], lag=lag, hard=hard)
+    if kind in ("same_robot", "different_robots"):
+        many = draw(st.lists(st.sampled_from(tasks), min_size=2, max_size=min(3, len(tasks)), unique=True))
+        cls = SameRobot if kind == "same_robot" else DifferentRobots
+        return cls(tasks=tuple(many), hard=hard)
+    if kind == "route_limit":
+        who = draw(
+            st.one_of(st.none(), st.lists(st.sampled_from(robots), min_size=1, max_size=2, unique=True))
+        )
+        limit = draw(st.sampled_from(["cost", "time", "both"]))
+        return RouteLimit(
+            robots=None if who is None else tuple(who),
+            max_cost=float(draw(st.integers(0, 40))) if limit != "time" else None,
+            max_time=float(draw(st.integers(0, 60))) if limit != "cost" else None,
+            hard=hard,
+        )
+    raise ValueError(f"unknown command kind {kind!r}; known: {', '.join(COMMAND_KINDS)}")
+
+
+@st.composite
+def command_sets(
+    draw: st.DrawFn,
+    instance: Instance,
+    *,
+    kinds: tuple[str, ...] = COMMAND_KINDS,
+    max_commands: int = 3,
+    conflicts: bool = True,
+) -> list[Command]:
+    """1 to ``max_commands`` commands of ``kinds`` for ``instance`` (pair kinds need 2 tasks).
+
+    Random mixes conflict often: hard ones that cannot all hold are part of
+    the distribution; with ``conflicts`` one draw in four also appends a
+    pair that cannot hold together (assign and forbid one pair, a cycle of
+    precedences, a same-robot and a different-robots set over two assigned
+    tasks, an assignment to a robot with a zero travel budget).
+    """
+    usable = [k for k in kinds if instance.m >= (1 if k in ("assign", "forbid", "route_limit") else 2)]
+    if not usable or instance.n == 0:
+        return []
+    count = draw(st.integers(1, max(1, max_commands)))
+    out = [draw(_command(instance, draw(st.sampled_from(usable)))) for _ in range(count)]
+    if conflicts and draw(st.integers(0, 3)) == 0:
+        out.extend(draw(_conflict(instance, kinds)))
+    return out
+
+
+@st.composite
+def _conflict(draw: st.DrawFn, instance: Instance, kinds: tuple[str, ...]) -> list[Command]:
+    """Two hard commands that cannot both hold (when the instance makes them bind)."""
+    robots = [r.id for r in instance.robots]
+    tasks = [t.id for t in instance.tasks]
+    options = []
+    if "assign" in kinds and "forbid" in kinds:
+        options.append("assign-forbid")
+    if "precede" in kinds and len(tasks) >= 2:
+        options.append("cycle")
+    if "same_robot" in kinds and "different_robots" in kinds and len(tasks) >= 2:
+        options.append("same-different")
+    if "assign" in kinds and "route_limit" in kinds:
+        options.append("assign-limit")
+    if not options:
+        return []
+    what = draw(st.sampled_from(options))
+    t = draw(st.sampled_from(tasks))
+    r = draw(st.sampled_from(robots))
+    if what == "assign-forbid":
+        return [Assign(task=t, robot=r), Forbid(robots=(r,), tasks=(t,))]
+    if what == "assign-limit":
+        return [Assign(task=t, robot=r), RouteLimit(robots=(r,), max_cost=0.0)]
+    a, b = draw(st.lists(st.sampled_from(tasks), min_size=2, max_size=2, unique=True))
+    if what == "cycle":
+        return [Precede(before=a, after=b), Precede(before=b, after=a, lag=1.0), Assign(task=a)]
+    return [SameRobot(tasks=(a, b)), DifferentRobots(tasks=(a, b)), Assign(task=a), Assign(task=b)]
