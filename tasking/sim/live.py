@@ -84,7 +84,7 @@ from tasking.queries.log import Decision
 from tasking.queries.manager import QueryManager
 from tasking.queries.modes import ModePolicy
 from tasking.sim.faults import Fault
-from tasking.sim.live_json import arena_json, decision_json, event_json, query_json, strict
+from tasking.sim.live_json import arena_json, decision_json, event_json, query_json, strict, strict_object
 from tasking.sim.mission_log import MissionLog
 from tasking.sim.runner import SimResult, _Mission, prepare_mission
 from tasking.sim.supervisors import Supervisor
@@ -132,7 +132,7 @@ class CommandOutcome:
 
     def to_dict(self) -> dict[str, Any]:
         """The CommandOutcome JSON of the API."""
-        return strict(
+        return strict_object(
             {
                 "id": self.id,
                 "time": self.time,
@@ -223,9 +223,9 @@ def _footprint(d: Directives) -> np.ndarray | None:
         for e in d.exclusions:
             mask[e.robots, e.a] = True
             mask[e.robots, e.b] = True
-        for r, a, b, _f in d.pair_factors:
-            mask[r, a] = True
-            mask[r, b] = True
+        for rows, first, then, _f in d.pair_factors:
+            mask[rows, first] = True
+            mask[rows, then] = True
     except (AttributeError, TypeError, IndexError, ValueError):
         return None
     return mask
@@ -848,7 +848,9 @@ class LiveMission:
         with self._inbox_lock:
             cid = self._next_command
             self._next_command += 1
-            o = CommandOutcome(cid, float(self.sim.time), c.label, command_to_dict(c), "pending", "false positive")
+            o = CommandOutcome(
+                cid, float(self.sim.time), c.label, command_to_dict(c), "pending", "false positive"
+            )
             self._outcomes[cid] = o
             self._commands[cid] = c
             self._inbox_commands.append((cid, c))
@@ -905,7 +907,7 @@ class LiveMission:
                 promotions[qt] = None
                 continue
             promotions[qt] = f"{p.current.value} -> {p.suggested.value}" if p.changes else None
-        return strict(
+        return strict_object(
             {
                 "open": [query_json(p) for p in self.queries.pending()],
                 "decisions": [decision_json(d) for d in log.decisions()],
@@ -931,7 +933,7 @@ class LiveMission:
                         "marked": ep.marked,
                     }
                 )
-            return strict(
+            return strict_object(
                 {
                     "version": self.policies_version,
                     "default": self.policies.default.value,
@@ -1159,7 +1161,7 @@ class LiveMission:
     def snapshot(self) -> dict[str, Any]:
         """The situation as the contract's state JSON (strict JSON)."""
         with self._lock:
-            return strict(self._snapshot())
+            return strict_object(self._snapshot())
 
     def _snapshot(self) -> dict[str, Any]:
         ms = self.mission

@@ -18,7 +18,7 @@ from tasking.queries.log import Decision
 from tasking.queries.manager import PendingQuery
 from tasking.queries.query import options_to_dict, thaw_json
 
-__all__ = ["arena_json", "decision_json", "event_json", "query_json", "strict"]
+__all__ = ["arena_json", "decision_json", "event_json", "query_json", "strict", "strict_object"]
 
 
 def strict(value: Any) -> Any:
@@ -37,6 +37,13 @@ def strict(value: Any) -> Any:
     return str(value)
 
 
+def strict_object(value: Mapping[str, Any]) -> dict[str, Any]:
+    """A JSON object as strict JSON (see :func:`strict`)."""
+    out = strict(value)
+    assert isinstance(out, dict)
+    return out
+
+
 def arena_json(arena: Arena, name: str) -> dict[str, Any]:
     """The ``GET /api/arena`` body: grid rows from the lowest y up."""
     grid = np.asarray(arena.grid)[::-1]
@@ -46,7 +53,7 @@ def arena_json(arena: Arena, name: str) -> dict[str, Any]:
     cs = float(arena.cell_size)
     ox, oy = float(arena.origin[0]), float(arena.origin[1])
     starts = {label: list(arena.start_xy(label)) for label, _ in tuple(arena.starts)}
-    return strict(
+    return strict_object(
         {
             "name": name,
             "cell_size": cs,
@@ -66,7 +73,7 @@ def arena_json(arena: Arena, name: str) -> dict[str, Any]:
 
 def event_json(event_id: int, ev: Event, sent: bool | None) -> dict[str, Any]:
     """One Event of the API (``GET /api/events``, the stream)."""
-    return strict(
+    return strict_object(
         {
             "id": int(event_id),
             "type": ev.type,
@@ -86,7 +93,7 @@ def event_json(event_id: int, ev: Event, sent: bool | None) -> dict[str, Any]:
 def query_json(p: PendingQuery) -> dict[str, Any]:
     """One OpenQuery of the API."""
     q = p.query
-    return strict(
+    return strict_object(
         {
             "id": p.id,
             "type": q.type,
@@ -107,7 +114,7 @@ def query_json(p: PendingQuery) -> dict[str, Any]:
 
 def decision_json(d: Decision) -> dict[str, Any]:
     """One decision of the log (``GET /api/queries``)."""
-    return strict(
+    return strict_object(
         {
             "id": d.query_id,
             "type": d.query_type,
