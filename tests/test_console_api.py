@@ -287,3 +287,29 @@ def test_export_mcap(live):
         live.advance(10.0)
         r = c.get("/api/export.mcap")
         assert r.status_code == 200 and r.content.startswith(b"\x89MCAP")
+
+
+class _SlowMission:
+    """A mission whose every step takes 1 s of wall time (a solve)."""
+
+    def __init__(self, wall: list[float]) -> None:
+        self.wall = wall
+        self.time = 0.0
+        self.speed = 1.0
+        self.paused = False
+        self.finished = None
+        self.stopped = False
+
+    def advance(self, until: float) -> float:
+        self.wall[0] += 1.0
+        self.time = until
+        return until
+
+
+def test_planning_time_is_not_mission_time():
+    wall = [0.0]
+    m = _SlowMission(wall)
+    driver = Driver(m, speed=2.0, wall=lambda: wall[0], sleep=lambda s: None, max_step=5.0)
+    driver.tick()
+    wall[0] += 0.25  # the sleep between two steps
+    assert driver.tick() == pytest.approx(0.5)  # not 2 x (0.25 + the 1 s the step took)
