@@ -386,6 +386,7 @@ class LiveMission:
         self._next_command = 1
         self._victim_queries: dict[int, str] = {}
         self._victims: dict[str, dict[str, Any]] = {}
+        self._done_by: dict[str, str] = {}
         self._battery: dict[str, float] = {}
         self._sensor_ok: dict[str, bool] = dict.fromkeys(ms.sim.robot_ids, True)
         self._since: dict[str, tuple[str, float]] = {}
@@ -492,9 +493,10 @@ class LiveMission:
             v = self._victims.get(str(ev.params["task"]))
             if v is not None:
                 v["state"] = "missed"
-        elif ev.type == "task.done" and ev.params.get("supplied") is True:
-            v = self._victims.get(str(ev.params.get("task")))
-            if v is not None:
+        elif ev.type == "task.done" and "task" in ev.params:
+            self._done_by[str(ev.params["task"])] = rid
+            v = self._victims.get(str(ev.params["task"]))
+            if v is not None and ev.params.get("supplied") is True:
                 v["state"] = "supplied"
 
     def _flush_events(self) -> None:
@@ -511,7 +513,11 @@ class LiveMission:
         """Take events from outside the simulator; they are processed at the next step.
 
         They go through the same path as simulated events (tags, operators,
-        policies, log, the runner's watch: a ``robot.stuck`` re-plans).
+        policies, log, stream, and the runner's watch for the mission's own
+        robots: a ``robot.stuck`` re-plans).  Events of other robots are
+        shown and logged only.  An event older than the mission clock when it
+        is processed is stamped with the clock (``params.reported_time`` keeps
+        its own time).
 
         Returns
         -------
@@ -728,7 +734,8 @@ class LiveMission:
                 if ev.time < self._engine.clock:
                     ev = replace(ev, time=self._engine.clock, params={**ev.params, "reported_time": ev.time})
                 late.append(ev)
-            ms.external.extend(late)
+            robots = set(self.sim.robot_ids)
+            ms.external.extend(ev for ev in late if ev.robot in robots)  # others: shown and logged only
             for ev in late:
                 self._engine.push(ev)
         for o in changed:
@@ -1053,8 +1060,7 @@ class LiveMission:
         self._task_defs.update(self.sim.tasks)
         for ev in new:
             self._engine.push(ev)
-        if len(self._batch) >= 200:
-            self._flush_events()
+        self._flush_events()  # pushed as soon as logged, also before a long re-plan
 
     def _after_plan(self) -> None:
         ms = self.mission
@@ -1236,7 +1242,7 @@ class LiveMission:
                     "type": t.type,
                     "state": state,
                     "location": None if t.location is None else list(t.location[:2]),
-                    "robot": planned.get(tid) if not done else self._done_by(tid),
+                    "robot": planned.get(tid) if not done else self._done_by.get(tid),
                     "completion": completion,
                     "t_min": t.t_min,
                     "t_max": t.t_max if finite else None,
@@ -1285,12 +1291,6 @@ class LiveMission:
             "queries": [query_json(p) for p in self.queries.pending()],
             "policies_version": self.policies_version,
         }
-
-    def _done_by(self, tid: str) -> str | None:
-        for ev in reversed(self.sim.events):
-            if ev.type == "task.done" and ev.params.get("task") == tid:
-                return ev.robot
-        return None
 
     def events_json(
         self,
