@@ -477,6 +477,7 @@ def create_app(
         await ws.accept()
         queue: asyncio.Queue[dict[str, Any] | None] = asyncio.Queue()
         hub.clients.add(queue)
+        receiver: asyncio.Task[None] | None = None
         try:
             state = await asyncio.to_thread(mission.snapshot)
             await ws.send_json(
@@ -501,6 +502,8 @@ def create_app(
             pass  # the page went away: nothing to report
         finally:
             hub.clients.discard(queue)
+            if receiver is not None:
+                receiver.cancel()
             with contextlib.suppress(Exception):
                 await ws.close()
 
