@@ -313,6 +313,10 @@ class Directives:
             The instance the constraint objects measure against (the prepared
             one, with soft factors); default: :attr:`instance` with
             :meth:`apply`.
+
+        A constraint object without a model form (only a plan check) adds
+        nothing here; :meth:`tasking.planner.Planner.solve` refuses it before
+        solving, naming the methods that can enforce it.
         """
         out: list[Requirement] = []
         for f in self.forbids():
@@ -338,7 +342,8 @@ class Directives:
                     raise ValueError("these directives hold constraint objects: pass the instance")
                 inst = self.apply(self.instance)
             for c in self.constraints:
-                out.extend(c.requirements(inst))
+                if "milp" in c.forms() or "circuit" in c.forms():
+                    out.extend(c.requirements(inst))
         return out
 
     def violations(self, instance: Instance, routes: Mapping[str, Sequence[str]]) -> list[str]:

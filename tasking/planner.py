@@ -359,7 +359,10 @@ class Planner:
             x0 = form.encode(data, model, idx_start)
         res = backend.solve(model, self.options, callback=_Relay() if callback else None, start=x0)
         chosen = getattr(callback, "chosen", None)
-        prec = prep.directives.precedences(instance)
+        live = {r.label for r in reqs}  # a refused precedence no longer makes anyone wait
+        prec = tuple(
+            pr for c in prep.directives.constraints if c.label in live for pr in c.schedule_precedences(instance)
+        )
         if res.status is Status.STOPPED and isinstance(chosen, PlanIncumbent):
             # the supervisor stopped on an earlier incumbent than the solver's last one
             idx = [[instance.task_index(t) for t in chosen.routes.get(r.id, ())] for r in instance.robots]
