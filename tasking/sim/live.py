@@ -37,40 +37,27 @@ solve, waiting for exactly that answer).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time as _time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, cast
 
-import numpy as np
-
 from tasking.allocators import Allocator
-from tasking.command_log import CommandLog, Directives
+from tasking.command_log import Directives
 from tasking.commands import (
-    AddTask,
-    Assign,
     Command,
     CommandError,
     DeleteTask,
-    ExcludeSequence,
-    Forbid,
-    Group,
-    Interrupt,
-    ModifyTask,
-    Prefer,
-    Resume,
-    UnlockTask,
     command_from_dict,
     command_to_dict,
 )
 from tasking.events.config import Rules
 from tasking.events.engine import Engine
 from tasking.events.errors import EventError
-from tasking.events.event import Criticality, Event
+from tasking.events.event import Event
 from tasking.events.policies import PolicyManager, PolicySet
 from tasking.events.tags import TagRegistry
 from tasking.instance import Instance, Task
@@ -84,64 +71,27 @@ from tasking.queries.log import Decision
 from tasking.queries.manager import QueryManager
 from tasking.queries.modes import ModePolicy
 from tasking.sim.faults import Fault
+from tasking.sim.live_commands import (
+    EDIT_KINDS,
+    CommandOutcome,
+    all_done,
+    check_commands,
+    replaced_by,
+)
 from tasking.sim.live_json import arena_json, decision_json, event_json, query_json, strict, strict_object
 from tasking.sim.mission_log import MissionLog
+from tasking.sim.mission_replay import MissionReplay, events_from_log
 from tasking.sim.runner import SimResult, _Mission, prepare_mission
 from tasking.sim.supervisors import Supervisor
 from tasking.sim.world import SimConfig, SimError, World
 
-__all__ = ["CommandOutcome", "LiveMission", "Listener", "MissionClock", "MissionReplay", "events_from_log"]
+__all__ = ["CommandOutcome", "LiveMission", "Listener", "MissionClock", "MissionReplay"]
 
 _EPS = 1e-9
-_EDIT_KINDS = (AddTask, DeleteTask, ModifyTask, UnlockTask)
-OUTCOME_STATUSES = ("pending", "in_force", "refused", "replaced", "lapsed", "applied", "rejected")
 
 Listener = Callable[[str, Any], None]
 """Receives ``(kind, data)``: ``event``, ``query``, ``query_closed``, ``command``, ``policies``
 or ``changed`` (the state changed; ``data`` is ``None``)."""
-
-
-@dataclass(frozen=True)
-class CommandOutcome:
-    """What became of a command submitted at run time.
-
-    Attributes
-    ----------
-    id : int
-        Submission id (1, 2, ...).
-    time : float
-        Mission time of the submission.
-    label : str
-        The command's label (with its stamp once issued).
-    command : dict
-        Its command-file JSON.
-    status : str
-        ``pending`` (accepted, not yet planned with), ``in_force``, ``refused``
-        (conflict; ``reason`` explains), ``replaced`` (a newer command covers
-        it under the recency rule), ``lapsed`` (no longer applies), ``applied``
-        (a mission edit), ``rejected`` (the world could not take it).
-    reason : str or None
-    """
-
-    id: int
-    time: float
-    label: str
-    command: Mapping[str, Any]
-    status: str
-    reason: str | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        """The CommandOutcome JSON of the API."""
-        return strict_object(
-            {
-                "id": self.id,
-                "time": self.time,
-                "label": self.label,
-                "command": dict(self.command),
-                "status": self.status,
-                "reason": self.reason,
-            }
-        )
 
 
 class MissionClock:
@@ -194,48 +144,6 @@ class _SolveHook:
     def close(self) -> None:
         if self.supervisor is not None:
             self.supervisor.close()
-
-
-def _meaning(value: Any) -> Any:
-    """What a resolution means, without labels or log positions (to compare two resolutions)."""
-    if isinstance(value, np.ndarray):
-        return (value.shape, value.dtype.str, value.tobytes())
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return tuple(
-            (f.name, _meaning(getattr(value, f.name)))
-            for f in dataclasses.fields(value)
-            if "label" not in f.name and "source" not in f.name and f.name != "lapsed"
-        )
-    if isinstance(value, list | tuple):
-        return tuple(_meaning(v) for v in value)
-    return value
-
-
-def _footprint(d: Directives) -> np.ndarray | None:
-    """Robot x task pairs a (single-command) resolution touches; ``None`` if it cannot be told."""
-    try:
-        mask = np.array(d.forbidden | (d.cost_factor != 1.0), dtype=bool)
-        mask[np.asarray(d.interrupted, dtype=bool), :] = True
-        for a in d.assignments:
-            mask[list(a.robots), a.task] = True
-        for g in d.groups:
-            mask[:, list(g.tasks)] = True
-        for e in d.exclusions:
-            mask[e.robots, e.a] = True
-            mask[e.robots, e.b] = True
-        for rows, first, then, _f in d.pair_factors:
-            mask[rows, first] = True
-            mask[rows, then] = True
-    except (AttributeError, TypeError, IndexError, ValueError):
-        return None
-    return mask
-
-
-def _all_done(c: Command, done: set[str]) -> bool:
-    """A forbid or prefer that names only tasks that are done (or deleted) and no task type."""
-    if isinstance(c, Forbid | Prefer) and c.tasks is not None and c.task_types is None:
-        return all(t in done for t in c.tasks)
-    return False
 
 
 class LiveMission:
@@ -545,82 +453,6 @@ class LiveMission:
 
     # ------------------------------------------------------------------ commands
 
-    def _known(self) -> tuple[set[str], set[str], set[str]]:
-        """Robots, known tasks (open, done or deleted) and task types of the mission now."""
-        sim = self.sim
-        tasks = set(sim.tasks) | set(sim.done) | set(sim.deleted)
-        types = {t.type for t in sim.tasks.values()}
-        return set(sim.robot_ids), tasks, types
-
-    def _check(self, cmds: Sequence[Command]) -> None:
-        """Validate names against the mission (CommandError naming ``commands[k].field``)."""
-        robots, tasks, types = self._known()
-        open_tasks = {t for t in self.sim.tasks if t not in self.sim.done}
-        for k, c in enumerate(cmds):
-            at = f"commands[{k}]"
-
-            def robot_ids(ids: Sequence[str] | None, name: str, at: str = at) -> None:
-                for r in ids or ():
-                    if r not in robots:
-                        raise CommandError(f"{at}.{name}", f"no robot {r!r}")
-
-            def task_ids(ids: Sequence[str] | None, name: str, at: str = at) -> None:
-                for t in ids or ():
-                    if t not in tasks:
-                        raise CommandError(f"{at}.{name}", f"no task {t!r}")
-
-            if isinstance(c, AddTask):
-                if c.task.id in tasks:
-                    raise CommandError(f"{at}.task.id", f"task {c.task.id!r} exists already")
-                try:
-                    World(self.sim.arena, (), (c.task,))
-                except (SimError, ValueError) as exc:
-                    raise CommandError(f"{at}.task", str(exc)) from None
-                tasks.add(c.task.id)
-                open_tasks.add(c.task.id)
-                types.add(c.task.type)
-            elif isinstance(c, ModifyTask):
-                if c.task not in open_tasks:
-                    raise CommandError(f"{at}.task", f"no open task {c.task!r}")
-                values = dict(c.set)
-                if "location" in values and values["location"] is not None:
-                    try:
-                        values["location"] = tuple(float(v) for v in values["location"])
-                    except (TypeError, ValueError):
-                        raise CommandError(f"{at}.set.location", "must be a list of numbers") from None
-                base = self.sim.tasks.get(c.task)
-                if base is not None:
-                    try:
-                        World(self.sim.arena, (), (replace(base, **values),))
-                    except TypeError as exc:
-                        raise CommandError(f"{at}.set", str(exc)) from None
-                    except (SimError, ValueError) as exc:
-                        raise CommandError(f"{at}.set", str(exc)) from None
-            elif isinstance(c, DeleteTask):
-                if c.task not in open_tasks:
-                    raise CommandError(f"{at}.task", f"no open task {c.task!r}")
-                open_tasks.discard(c.task)
-            elif isinstance(c, UnlockTask):
-                task_ids((c.task,), "task")
-            elif isinstance(c, Assign):
-                task_ids((c.task,), "task")
-                if c.robot is not None:
-                    robot_ids((c.robot,), "robot")
-            elif isinstance(c, Forbid | Prefer):
-                robot_ids(c.robots, "robots")
-                task_ids(c.tasks, "tasks")
-                for tp in c.task_types or ():
-                    if tp not in types:
-                        raise CommandError(f"{at}.task_types", f"no task has type {tp!r}")
-            elif isinstance(c, Interrupt | Resume):
-                robot_ids((c.robot,), "robot")
-            elif isinstance(c, Group):
-                task_ids(c.tasks, "tasks")
-            elif isinstance(c, ExcludeSequence):
-                robot_ids(c.robots, "robots")
-                for p, pair in enumerate(c.pairs):
-                    task_ids(pair, f"pairs[{p}]")
-
     def parse_commands(self, data: Any) -> list[Command]:
         """Commands from their JSON (one object or a list), validated against the mission.
 
@@ -640,7 +472,7 @@ class LiveMission:
                 raise CommandError(f"commands[{k}].stamp", "is set by the mission, leave it out")
             cmds.append(command_from_dict(item, f"commands[{k}]"))
         with self._lock:
-            self._check(cmds)
+            check_commands(self.sim, cmds)
         return cmds
 
     def submit(self, commands: Any) -> list[CommandOutcome]:
@@ -664,7 +496,7 @@ class LiveMission:
         if isinstance(commands, list | tuple) and commands and all(isinstance(c, Command) for c in commands):
             cmds = list(commands)
             with self._lock:
-                self._check(cmds)
+                check_commands(self.sim, cmds)
         else:
             cmds = self.parse_commands(commands)
         with self._lock:
@@ -718,7 +550,7 @@ class LiveMission:
             if not accepted:
                 reason = ms.rejected[before] if len(ms.rejected) > before else "rejected"
                 o = replace(o, label=c.label, status="rejected", reason=reason)
-            elif isinstance(c, _EDIT_KINDS):
+            elif isinstance(c, EDIT_KINDS):
                 o = replace(o, label=c.label, status="applied")
                 ms.pending_triggers.add("command")
             else:
@@ -762,7 +594,7 @@ class LiveMission:
         changed = []
         for cid, c in self._commands.items():
             o = self._outcomes[cid]
-            if o.status in ("applied", "rejected") or isinstance(c, _EDIT_KINDS) or c.stamp is None:
+            if o.status in ("applied", "rejected") or isinstance(c, EDIT_KINDS) or c.stamp is None:
                 continue
             if c.label not in {x.label for x in ms.log.commands}:
                 continue  # not issued yet
@@ -779,10 +611,10 @@ class LiveMission:
                     status, reason = "replaced", text  # the recency rule, as command_log words it
                 else:
                     status, reason = "lapsed", text
-            elif _all_done(c, done):
+            elif all_done(c, done):
                 status, reason = "lapsed", "its tasks are done"
             elif full is not None:
-                newer = self._replaced_by(c, log, inst, done, full)
+                newer = replaced_by(c, log, inst, done, full)
                 if newer is not None:
                     status, reason = "replaced", f"replaced by {newer}"
             if (status, reason) != (o.status, o.reason):
@@ -791,34 +623,6 @@ class LiveMission:
                 changed.append(o)
         for o in changed:
             self._notify("command", o.to_dict())
-
-    def _replaced_by(
-        self, c: Command, log: CommandLog, inst: Instance, done: set[str], full: Directives
-    ) -> str | None:
-        """The newer command that makes ``c`` ineffective under the recency rule, if any.
-
-        ``c`` is replaced when removing it leaves the resolution unchanged while
-        a newer command covers every robot-task pair ``c`` touches.
-        """
-        try:
-            without = log.without({c.label}).resolve(inst, done)
-            if _meaning(without) != _meaning(full):
-                return None
-            mine = _footprint(CommandLog((c,)).resolve(inst, done))
-        except CommandError:
-            return None
-        if mine is None or not mine.any():
-            return None
-        for other in reversed(log.commands):
-            if (other.stamp or 0) <= (c.stamp or 0) or isinstance(other, _EDIT_KINDS):
-                continue
-            try:
-                theirs = _footprint(CommandLog((other,)).resolve(inst, done))
-            except CommandError:
-                continue
-            if theirs is not None and not (mine & ~theirs).any():
-                return other.label
-        return None
 
     def outcomes(self) -> list[CommandOutcome]:
         """Every submitted command's outcome, by id."""
@@ -1314,114 +1118,3 @@ class LiveMission:
             sent=sent,
             limit=limit,
         )
-
-
-def events_from_log(
-    log: MissionLog,
-    *,
-    since: float | None = None,
-    until: float | None = None,
-    tag: str | None = None,
-    robot: str | None = None,
-    criticality: str | None = None,
-    sent: bool | None = None,
-    limit: int | None = None,
-) -> dict[str, Any]:
-    """``{"events": [...], "tags": [...]}`` from a mission log, filtered.
-
-    Raises
-    ------
-    EventError
-        ``criticality`` or ``limit`` if invalid.
-    """
-    crit = None if criticality is None else Criticality.parse(criticality, "criticality")
-    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 0):
-        raise EventError("limit", f"must be an integer >= 0, got {limit!r}")
-    entries = log.query(
-        start=since, end=until, robot=robot, tags=tag, criticality=crit, sent=sent, limit=limit
-    )
-    return {"events": [event_json(e.id, e.event, e.sent) for e in entries], "tags": log.tags()}
-
-
-class MissionReplay:
-    """A finished mission opened read-only from its log (``tasking console --replay``).
-
-    Parameters
-    ----------
-    path : str or Path
-        The SQLite file a :class:`LiveMission` wrote (``log_path``).
-
-    Raises
-    ------
-    EventError
-        The file is missing or not a mission log.
-    """
-
-    read_only = True
-
-    def __init__(self, path: str | Path) -> None:
-        self.log = MissionLog(path, readonly=True)
-        try:
-            arena = self.log.get_meta("arena")
-            if arena is None or self.log.snapshot_at(None) is None:
-                raise EventError(str(path), "holds no recorded mission (no arena or snapshot)")
-        except BaseException:
-            self.log.close()
-            raise
-        self._arena: dict[str, Any] = arena
-        mission = self.log.get_meta("mission") or {}
-        self.name = str(mission.get("name", arena.get("name", "mission")))
-
-    def arena_json(self) -> dict[str, Any]:
-        """The recorded arena."""
-        return self._arena
-
-    def times(self) -> list[float]:
-        """Mission times of the recorded snapshots."""
-        return self.log.snapshot_times()
-
-    def snapshot(self, at: float | None = None) -> dict[str, Any]:
-        """The snapshot recorded at or before ``at`` (the last one if ``None``), marked read-only."""
-        snap = self.log.snapshot_at(at)
-        assert snap is not None
-        snap["mission"]["read_only"] = True
-        times = self.times()
-        snap["mission"]["replay"] = {"start": times[0], "end": times[-1], "snapshots": len(times)}
-        return cast(dict[str, Any], snap)
-
-    def events_json(
-        self,
-        *,
-        since: float | None = None,
-        until: float | None = None,
-        tag: str | None = None,
-        robot: str | None = None,
-        criticality: str | None = None,
-        sent: bool | None = None,
-        limit: int | None = None,
-    ) -> dict[str, Any]:
-        """Events from the log, filtered."""
-        return events_from_log(
-            self.log,
-            since=since,
-            until=until,
-            tag=tag,
-            robot=robot,
-            criticality=criticality,
-            sent=sent,
-            limit=limit,
-        )
-
-    def queries_json(self) -> dict[str, Any]:
-        """The query log recorded at the end (no open query in a replay)."""
-        got = self.log.get_meta("queries") or {"decisions": [], "veto_rates": {}, "promotions": {}}
-        return {**got, "open": []}
-
-    def policies_json(self) -> dict[str, Any]:
-        """The policies in force at the end."""
-        got = self.log.get_meta("policies")
-        return cast(dict[str, Any], got) if got is not None else {"version": 0, "policies": [], "table": []}
-
-    def close(self) -> None:
-        """Close the file."""
-        self.log.close()
