@@ -193,7 +193,8 @@ def test_console_in_chromium(console: Console, tmp_path: Path) -> None:
             page.wait_for_selector("#commands [data-command-id][data-status=in_force]")
             page.wait_for_function(
                 "([rid, tid, n]) => { const s = window.__console.state;"
-                " return s.mission.replans.length > n && !s.robots.find(r => r.id === rid).route.includes(tid); }",
+                " return s.mission.replans.length > n"
+                " && !s.robots.find(r => r.id === rid).route.includes(tid); }",
                 arg=[robot, task, replans],
             )
 
@@ -215,7 +216,8 @@ def test_console_in_chromium(console: Console, tmp_path: Path) -> None:
 
             # to the end of the mission: the forbidden task was never executed by that robot
             page.wait_for_function(
-                "() => ['complete', 'stalled', 'time limit', 'stopped'].includes(window.__console.state.mission.status)",
+                "() => ['complete', 'stalled', 'time limit', 'stopped']"
+                ".includes(window.__console.state.mission.status)",
                 timeout=60_000,
             )
             page.screenshot(path=str(tmp_path / "console.png"))

@@ -11,12 +11,27 @@ import {
 } from "./panels.js";
 
 const MAX_EVENTS = 20000;   // kept in memory (the server's log has them all)
-const MAX_ROWS = 400;       // timeline rows in the DOM
-const MAX_MAP_EVENTS = 250; // event markers on the map
+const MAX_ROWS = 200;       // timeline rows in the DOM (older ones: scroll the slider or filter)
+const MAX_MAP_EVENTS = 200; // warning and error markers on the map
+const MAX_MAP_INFO = 40;    // information markers on the map (the newest)
 
 // window.__console.events: id -> {received_at, shown_at} in epoch seconds
 // (the same clock as the server's sent_at), read by bench/console_latency.py.
-const probe = { events: new Map(), errors: [], state: null, connected: false, messages: 0 };
+const probe = {
+  events: new Map(), state: null, connected: false, messages: 0, lookup: (id) => S.events.get(id),
+  cost: {}, // where the page spends its time: name -> [calls, total ms]
+};
+
+function timed(name, fn) {
+  const t0 = performance.now();
+  try {
+    return fn();
+  } finally {
+    const c = probe.cost[name] || (probe.cost[name] = [0, 0]);
+    c[0] += 1;
+    c[1] += performance.now() - t0;
+  }
+}
 window.__console = probe;
 
 const S = {
@@ -64,17 +79,27 @@ function viewNow() {
 
 // --- rendering -----------------------------------------------------------------
 
+// Panels and map redraw at most every RENDER_MS (state messages come at up to
+// 10 a second; a supervisor reads no faster, and the browser stays free for input).
+const RENDER_MS = 200;
 let renderQueued = false;
+let renderGen = 0;
+let lastRender = -Infinity;
 function scheduleRender() {
   if (renderQueued) return;
   renderQueued = true;
-  const run = () => {
-    if (!renderQueued) return;
-    renderQueued = false;
-    renderAll();
-  };
-  requestAnimationFrame(run);
-  setTimeout(run, 120); // rAF does not run in a hidden tab
+  const gen = ++renderGen;
+  const wait = Math.max(0, lastRender + RENDER_MS - performance.now());
+  setTimeout(() => {
+    const run = () => {
+      if (!renderQueued || gen !== renderGen) return; // this request was served already
+      renderQueued = false;
+      lastRender = performance.now();
+      timed("render", renderAll);
+    };
+    requestAnimationFrame(run);
+    setTimeout(run, 100); // rAF does not run in a hidden tab
+  }, wait);
 }
 
 function openQueries() {
@@ -106,14 +131,17 @@ function renderAll() {
     if (!S.robotOrder.has(r.id)) S.robotOrder.set(r.id, S.robotOrder.size);
   });
   const q = openQueries();
-  map.render({
+  timed("map", () => map.render({
     state: st, viewTime: S.viewTime, robotOrder: S.robotOrder, incumbents: q.filter(isIncumbent),
-    events: mapEvents(), selectedTasks: S.selectedTasks, selectedEvent: S.selectedEvent,
+    events: null, selectedTasks: S.selectedTasks, selectedEvent: S.selectedEvent,
+  }));
+  scheduleMapEvents();
+  timed("robots", () => renderRobots($("#robots"), st, now, S.readOnly, S.robotOrder));
+  timed("mission", () => {
+    renderDeadlines($("#deadlines"), st);
+    renderGantt($("#gantt"), st, now, S.robotOrder);
+    renderReplans($("#replans"), st);
   });
-  renderRobots($("#robots"), st, now, S.readOnly, S.robotOrder);
-  renderDeadlines($("#deadlines"), st);
-  renderGantt($("#gantt"), st, now, S.robotOrder);
-  renderReplans($("#replans"), st);
   const plain = q.filter((x) => !isIncumbent(x));
   const inc = q.filter(isIncumbent);
   renderQueries($("#queries"), plain, S.readOnly, now);
@@ -122,9 +150,9 @@ function renderAll() {
   $("#queries-count").textContent = q.length ? `${q.length} open` : "none open";
   $("#queries-panel").classList.toggle("has-open", q.length > 0);
   if (!$("#queries").children.length) $("#queries").innerHTML = "";
-  renderTasks($("#tasks"), st, S.readOnly, S.selectedTasks);
+  timed("tasks", () => renderTasks($("#tasks"), st, S.readOnly, S.selectedTasks));
   if (!S.readOnly) renderPrefer($("#prefer"), st);
-  renderCommands($("#commands"), st.commands);
+  timed("commands", () => renderCommands($("#commands"), st.commands));
   renderPolicies($("#policies"), S.policies, S.tags, S.readOnly);
   $("#policies-version").textContent = S.policies ? `version ${S.policies.version}` : "";
   renderDecisions($("#decisions"), S.queries);
@@ -228,13 +256,21 @@ function eventVisible(ev, tNow) {
   return true;
 }
 
+/** The events drawn on the map: warnings and errors first, then the newest information. */
 function mapEvents() {
   const tNow = viewNow();
   const out = [];
+  let info = 0;
+  let crit = 0;
   const all = S.eventList;
-  for (let i = all.length - 1; i >= 0 && out.length < MAX_MAP_EVENTS; i--) {
+  for (let i = all.length - 1; i >= 0 && crit < MAX_MAP_EVENTS && i > all.length - 5000; i--) {
     const ev = all[i];
-    if (ev.location && eventVisible(ev, tNow)) out.push(ev);
+    if (!ev.location || !eventVisible(ev, tNow)) continue;
+    if (ev.criticality === "information") {
+      if (info >= MAX_MAP_INFO) continue;
+      info++;
+    } else crit++;
+    out.push(ev);
   }
   return out.reverse();
 }
@@ -322,6 +358,10 @@ function onStreamEvent(ev, sentAt) {
 /** Put the newly streamed events into the timeline (newest on top), once per frame. */
 function flushEvents() {
   if (!flushQueued) return;
+  timed("flush", flushEventsNow);
+}
+
+function flushEventsNow() {
   flushQueued = false;
   const batch = pending;
   pending = [];
@@ -344,7 +384,17 @@ function flushEvents() {
     if (p) p.shown_at = t;
   }
   while (tl.children.length > MAX_ROWS) tl.lastChild.remove();
-  scheduleRender();
+  scheduleMapEvents();
+}
+
+let mapEventsTimer = null;
+/** Event markers on the map: at most 4 redraws a second (the timeline shows each event at once). */
+function scheduleMapEvents() {
+  if (mapEventsTimer) return;
+  mapEventsTimer = setTimeout(() => {
+    mapEventsTimer = null;
+    timed("map_events", () => map.renderEvents(mapEvents(), S.selectedEvent));
+  }, 250);
 }
 
 /** Rebuild the timeline from memory: after a filter, window or time change. */
@@ -573,11 +623,11 @@ function connect() {
   ws.onmessage = (m) => {
     let msg;
     try {
-      msg = JSON.parse(m.data);
+      msg = timed("parse", () => JSON.parse(m.data));
     } catch (e) {
       return;
     }
-    onMessage(msg);
+    timed(`on_${msg.kind}`, () => onMessage(msg));
   };
   ws.onclose = () => {
     S.ws = null;

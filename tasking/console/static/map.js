@@ -68,13 +68,13 @@ export class MapView {
     this.arena = null;
     this.layers = {};
     this.robotIndex = new Map();
-    this._eventsKey = "";
   }
 
   setArena(arena) {
     this.arena = arena;
     const svg = this.svg;
     svg.innerHTML = "";
+    this._markers = new Map();
     const [ox, oy] = arena.origin;
     const W = arena.width ?? arena.cols * arena.cell_size;
     const H = arena.height ?? arena.rows * arena.cell_size;
@@ -215,9 +215,9 @@ export class MapView {
         + shape
         + `<text x="${x + 0.85}" y="${-y - 0.55}" class="robot-label">${esc(r.id)}${problem ? " ⚠" : ""}</text></g>`;
     });
-    this.layers.paths.innerHTML = paths;
-    this.layers.routes.innerHTML = routes;
-    this.layers.robots.innerHTML = robots;
+    this._set("paths", paths);
+    this._set("routes", routes);
+    this._set("robots", robots);
 
     let tasks = "";
     const sel = new Set(view.selectedTasks || []);
@@ -233,7 +233,7 @@ export class MapView {
         + `<text x="${x}" y="${-y + 0.2}" class="task-label">${esc(tk.id)}</text>`
         + `<title>task ${esc(tk.id)} (${esc(tk.type)}): ${esc(tk.state)}${tk.robot ? ` by ${esc(tk.robot)}` : ""}${tk.t_max != null ? `, deadline ${fmtTime(tk.t_max)}` : ""}</title></g>`;
     }
-    this.layers.tasks.innerHTML = tasks;
+    this._set("tasks", tasks);
 
     let victims = "";
     for (const v of state.victims || []) {
@@ -242,7 +242,7 @@ export class MapView {
       victims += `<g class="victim victim-${esc(v.state)}" data-victim="${esc(v.task)}"><text x="${x}" y="${-y + 0.35}" class="victim-mark">✚</text>`
         + `<title>victim ${esc(v.task)}: ${esc(v.state)}</title></g>`;
     }
-    this.layers.victims.innerHTML = victims;
+    this._set("victims", victims);
 
     let inc = "";
     for (const q of view.incumbents || []) {
@@ -256,23 +256,50 @@ export class MapView {
         if (seq.length > 1) inc += `<polyline points="${pts(seq)}" class="incumbent-route" data-incumbent="${q.id}"/>`;
       }
     }
-    this.layers.incumbents.innerHTML = inc;
-    this.renderEvents(view.events || [], view.selectedEvent);
+    this._set("incumbents", inc);
+    if (view.events) this.renderEvents(view.events, view.selectedEvent);
   }
 
+  /** Replace a layer's content only when it changed (no style, layout or paint otherwise). */
+  _set(layer, html) {
+    const g = this.layers[layer];
+    if (g._html === html) return;
+    g.innerHTML = html;
+    g._html = html;
+  }
+
+  /**
+   * Event markers, updated in place: markers that stay are not touched, so a
+   * stream of events costs a few node insertions, not a redraw.
+   */
   renderEvents(events, selected) {
-    const key = `${events.length}:${events.length ? events[events.length - 1].id : ""}:${selected ?? ""}:${events.length ? events[0].id : ""}`;
-    if (key === this._eventsKey) return;
-    this._eventsKey = key;
-    let out = "";
+    const g = this.layers.events;
+    if (!this._markers) this._markers = new Map();
+    const want = new Set();
+    for (const ev of events) if (ev.location) want.add(ev.id);
+    for (const [id, el] of this._markers) {
+      if (!want.has(id)) {
+        el.remove();
+        this._markers.delete(id);
+      }
+    }
     for (const ev of events) {
       if (!ev.location) continue;
-      const [x, y] = ev.location;
-      const s = ev.criticality === "error" ? 0.6 : ev.criticality === "warning" ? 0.48 : 0.22;
-      out += `<g data-event="${ev.id}" class="map-event ev-${esc(ev.criticality)}${selected === ev.id ? " selected" : ""}">`
-        + `<polygon points="${x},${-y - s - 0.5} ${x + s},${-y - 0.5 + s * 0.7} ${x - s},${-y - 0.5 + s * 0.7}"/>`
-        + `<title>${esc(ev.type)} ${fmtTime(ev.time)}${ev.robot ? ` (${esc(ev.robot)})` : ""}</title></g>`;
+      let el = this._markers.get(ev.id);
+      if (!el) {
+        const [x, y] = ev.location;
+        const s = ev.criticality === "error" ? 0.6 : ev.criticality === "warning" ? 0.48 : 0.22;
+        el = node("g", { "data-event": ev.id, class: `map-event ev-${ev.criticality}` });
+        node("polygon", { points: `${x},${-y - s - 0.5} ${x + s},${-y - 0.5 + s * 0.7} ${x - s},${-y - 0.5 + s * 0.7}` }, el);
+        const title = node("title", {}, el);
+        title.textContent = `${ev.type} ${fmtTime(ev.time)}${ev.robot ? ` (${ev.robot})` : ""}`;
+        // warnings and errors stay on top of information
+        if (ev.criticality === "information") g.insertBefore(el, g.firstChild);
+        else g.appendChild(el);
+        this._markers.set(ev.id, el);
+      }
+      el.classList.toggle("selected", selected === ev.id);
     }
-    this.layers.events.innerHTML = out;
   }
+
 }

@@ -68,7 +68,7 @@ function robotCardBody(r, now, probs, robotOrder) {
     const ratio = on != null && est ? on / est : 0;
     const cls = ratio > 2 ? "bad" : ratio > 1 ? "warn" : "ok";
     task = `<span class="task-ref">task ${esc(r.current_task)}</span> <span class="muted">${esc(r.phase || "")}</span>`
-      + ` <span class="small">on it ${fmtTime(on)} of est. ${fmtTime(est)}</span>`
+      + ` <span class="small">on it ${on == null ? "—" : `${on.toFixed(0)} s`} of est. ${est == null ? "—" : `${est.toFixed(0)} s`}</span>`
       + `<div class="bar" title="time on the task against its estimate (mark = estimate)"><div class="fill ${cls}" style="width:${Math.min(100, ratio * 50).toFixed(0)}%"></div><div class="mark" style="left:50%"></div></div>`;
   }
   const age = r.last_sign_of_life != null ? Math.max(0, now - r.last_sign_of_life) : null;
