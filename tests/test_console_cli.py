@@ -47,6 +47,16 @@ def test_bad_input_is_one_line_and_exit_1(argv, needle, capsys):
     assert needle in err and len(err.splitlines()) == 1, err
 
 
+def test_a_token_is_required_off_the_loopback():
+    from tasking.console.cli import token_for
+
+    assert token_for("127.0.0.1", None, lambda: "generated!") is None
+    assert token_for("::1", None, lambda: "generated!") is None
+    assert token_for("0.0.0.0", None, lambda: "generated!") == "generated!"
+    assert token_for("192.168.1.5", "my-own-token", lambda: "generated!") == "my-own-token"
+    assert token_for("127.0.0.1", "my-own-token", lambda: "generated!") == "my-own-token"
+
+
 def test_existing_log_is_refused(tmp_path, capsys):
     log = tmp_path / "old.sqlite"
     log.write_bytes(b"")

@@ -9,6 +9,8 @@ from dataclasses import replace
 
 import pytest
 from conftest import strict_json
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from tasking.backends import SolveOptions
 from tasking.commands import Assign, CommandError, Forbid
@@ -70,6 +72,30 @@ def test_agrees_with_run_sim_when_driven_to_the_end_without_interaction(sc):
         ]
         assert res.metrics.mission_time == pytest.approx(ref.metrics.mission_time, abs=1e-9)
         assert res.invalid_steps == ()
+    finally:
+        live.close()
+
+
+@pytest.fixture(scope="module")
+def hungarian_ref(sc):
+    return run_sim(sc.world, allocator="hungarian", clock=fake_clock())
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(steps=st.lists(st.floats(min_value=0.3, max_value=9.0), min_size=1, max_size=6))
+def test_any_pacing_gives_run_sims_decisions(sc, hungarian_ref, steps):
+    live = mission(sc, allocator="hungarian", snapshot_every=1e6, victim_queries=False)
+    try:
+        t, k = 0.0, 0
+        while live.finished is None and t < 1000:
+            t += steps[k % len(steps)]
+            k += 1
+            live.advance(t)
+        res, ref = live.result(), hungarian_ref
+        assert res.executed == ref.executed and res.finished == ref.finished
+        assert [(s.trigger, dict(s.routes)) for s in res.steps] == [
+            (s.trigger, dict(s.routes)) for s in ref.steps
+        ]
     finally:
         live.close()
 

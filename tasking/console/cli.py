@@ -20,13 +20,14 @@ import argparse
 import contextlib
 import socket
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from tasking.cli_types import integer, number
 from tasking.sim.world import SimError
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "run", "token_for"]
 
 _LOOPBACK = ("127.0.0.1", "localhost", "::1")
 _pos = number(0.0, strict=True)
@@ -114,6 +115,21 @@ def _mission(args: argparse.Namespace) -> Any:
     return LiveMission(sc.world, allocator=args.allocator or spec.allocator, **common)
 
 
+def token_for(host: str, token: str | None, generate: Callable[[], str]) -> str | None:
+    """The token the server requires: the given one, a generated one off the loopback, else none.
+
+    Raises
+    ------
+    SimError
+        ``--token`` if it is shorter than 8 characters.
+    """
+    if token is not None and len(token) < 8:
+        raise SimError("--token", "must have at least 8 characters")
+    if token is None and host not in _LOOPBACK:
+        return generate()
+    return token
+
+
 def _check_args(args: argparse.Namespace) -> None:
     if args.replay is None and args.scenario is None:
         raise SimError("scenario", "give a scenario file, or --replay LOG.sqlite")
@@ -148,11 +164,7 @@ def run(args: argparse.Namespace) -> int:
         raise SimError("console", "needs FastAPI and uvicorn: pip install 'tasking[console]'") from None
     from tasking.console.driver import Driver
 
-    token = args.token
-    if token is not None and len(token) < 8:
-        raise SimError("--token", "must have at least 8 characters")
-    if token is None and args.host not in _LOOPBACK:
-        token = generate_token()
+    token = token_for(args.host, args.token, generate_token)
     try:
         sock = socket.socket(socket.AF_INET6 if ":" in args.host else socket.AF_INET, socket.SOCK_STREAM)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
