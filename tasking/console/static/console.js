@@ -2,12 +2,12 @@
 // Everything goes through the public API: REST for reading and acting,
 // the WebSocket /api/stream for what happens (the page sends nothing on it).
 
-import { $, api, esc, explainError, fmtTime, withToken } from "./util.js";
+import { $, api, ApiError, esc, explainError, fmtTime, withToken } from "./util.js";
 import { MapView } from "./map.js";
 import {
   isIncumbent, readPolicyForm, renderCommands, renderDeadlines, renderDecisions, renderGantt,
   renderPolicies, renderPrefer, renderQueries, renderReplans, renderRobots, renderTasks,
-  robotProblems, updateCountdowns,
+  robotProblems, unplannedCount, updateCountdowns,
 } from "./panels.js";
 
 const MAX_EVENTS = 20000;   // kept in memory (the server's log has them all)
@@ -155,7 +155,7 @@ function renderAll() {
   timed("commands", () => renderCommands($("#commands"), st.commands));
   renderPolicies($("#policies"), S.policies, S.tags, S.readOnly);
   $("#policies-version").textContent = S.policies ? `version ${S.policies.version}` : "";
-  renderDecisions($("#decisions"), S.queries);
+  renderDecisions($("#decisions"), S.queries, S.readOnly ? st.mission.time : Infinity);
   const types = Array.from(new Set(st.tasks.map((t) => t.type)));
   const dl = $("#task-types");
   const dlh = types.map((t) => `<option value="${esc(t)}">`).join("");
@@ -175,8 +175,9 @@ function renderAttention() {
   if (!S.connected && !S.readOnly) items.push({ level: "error", text: "connection to the mission lost, reconnecting…", target: "#topbar" });
   const unacked = S.errorQueue.length;
   if (unacked) items.push({ level: "error", text: `${unacked} error${unacked > 1 ? "s" : ""} to acknowledge`, target: "#error-popup" });
+  const unplanned = unplannedCount(st);
   for (const r of st.robots) {
-    for (const p of robotProblems(r, now)) {
+    for (const p of robotProblems(r, now, unplanned)) {
       if (p.level === "error" || p.level === "warning") items.push({ level: p.level, text: `${r.id}: ${p.text}`, target: `[data-robot-card="${CSS.escape(r.id)}"]` });
     }
   }
@@ -629,9 +630,13 @@ function connect() {
     }
     timed(`on_${msg.kind}`, () => onMessage(msg));
   };
-  ws.onclose = () => {
+  ws.onclose = (e) => {
     S.ws = null;
     setConnected(false);
+    if (e.code === 1008) {
+      showApiError(new ApiError(403, "refused"), "connecting to the mission");
+      S.wsRetry = 5000;
+    }
     if (S.readOnly) return;
     setTimeout(connect, S.wsRetry);
     S.wsRetry = Math.min(5000, S.wsRetry * 2);

@@ -9,9 +9,10 @@ const NS = "http://www.w3.org/2000/svg";
 // --- Robot SO --------------------------------------------------------------
 
 /** The problems of a robot in the supervisor's words, most critical first. */
-export function robotProblems(r, now) {
+export function robotProblems(r, now, unplanned = 0) {
   const h = r.health || {};
   const out = [];
+  const idle = !(r.route && r.route.length) && r.current_task == null && (r.phase === "idle" || r.phase == null);
   if (h.lost) out.push({ level: "error", text: "lost (no contact)" });
   if (h.stuck) out.push({ level: "error", text: "stuck" });
   if (h.sensor_ok === false) out.push({ level: "error", text: "sensor failure" });
@@ -24,8 +25,16 @@ export function robotProblems(r, now) {
     const on = now - r.task_since;
     if (on > 2 * r.task_estimate) out.push({ level: "warning", text: `task ${r.current_task} takes ${fmtNum(on / r.task_estimate)}× its estimate` });
   }
+  if (idle && unplanned > 0 && !h.lost && !r.interrupted) {
+    out.push({ level: "warning", text: `idle while ${unplanned} task${unplanned > 1 ? "s wait" : " waits"} unplanned` });
+  }
   if (r.interrupted) out.push({ level: "info", text: "interrupted by you" });
   return out;
+}
+
+/** Tasks nobody plans to do (open), the mission's remaining work without a robot. */
+export function unplannedCount(state) {
+  return state.tasks.filter((t) => t.state === "open").length;
 }
 
 export function renderRobots(container, state, now, readOnly, robotOrder) {
@@ -33,10 +42,11 @@ export function renderRobots(container, state, now, readOnly, robotOrder) {
     key: r.id, html: '<div class="rc-body"></div><div class="rc-ctl"></div>', attrs: { "data-robot-card": r.id },
   }));
   const byId = new Map(state.robots.map((r) => [r.id, r]));
+  const unplanned = unplannedCount(state);
   for (const card of container.children) {
     const r = byId.get(card.dataset.key);
     if (!r) continue;
-    const probs = robotProblems(r, now);
+    const probs = robotProblems(r, now, unplanned);
     const worst = probs.some((p) => p.level === "error") ? "error" : probs.some((p) => p.level === "warning") ? "warning" : "";
     const cls = `robot-card ${worst}`;
     if (card.className !== cls) card.className = cls;
@@ -87,10 +97,29 @@ function robotCardBody(r, now, probs, robotOrder) {
 
 // --- Mission SO --------------------------------------------------------------
 
+/** Mission achievement: how much is done, in work, planned, and left without a robot. */
+function achievement(state) {
+  const n = { done: 0, late: 0, active: 0, planned: 0, open: 0 };
+  for (const t of state.tasks) if (t.state in n) n[t.state]++;
+  const vict = state.victims || [];
+  const found = vict.filter((v) => v.state === "found").length;
+  const supplied = vict.filter((v) => v.state === "supplied").length;
+  return `<div class="achievement">`
+    + `<span class="big">${n.done + n.late}</span> done${n.late ? ` (<b class="bad">${n.late} late</b>)` : ""} · `
+    + `<span class="big">${n.active}</span> in work · <span class="big">${n.planned}</span> planned · `
+    + `<span class="big ${n.open ? "warn" : ""}">${n.open}</span> ${n.open ? '<b class="warn">without a robot</b>' : "without a robot"}`
+    + (vict.length ? ` · victims: ${vict.length} known, ${supplied} supplied${found ? `, <b class="bad">${found} waiting for supplies</b>` : ""}` : "")
+    + `</div>`;
+}
+
 export function renderDeadlines(container, state) {
   const dl = state.tasks.filter((t) => t.t_max != null && Number.isFinite(t.t_max) && t.state !== "deleted");
   if (!dl.length) {
-    container.innerHTML = '<p class="muted small">No task has a deadline.</p>';
+    const html = `${achievement(state)}<p class="muted small">No task has a deadline.</p>`;
+    if (container._html !== html) {
+      container.innerHTML = html;
+      container._html = html;
+    }
     return;
   }
   dl.sort((a, b) => (b.at_risk - a.at_risk) || a.t_max - b.t_max);
@@ -101,7 +130,7 @@ export function renderDeadlines(container, state) {
     return `<tr class="${cls}" data-deadline-task="${esc(t.id)}"><td>task ${esc(t.id)}</td><td>${esc(t.robot || "—")}</td>`
       + `<td>${done ? "done " : "est. "}${fmtTime(t.completion)}</td><td>due ${fmtTime(t.t_max)}${t.hard_deadline ? " (hard)" : ""}</td><td><b>${verdict}</b></td></tr>`;
   });
-  const html = `<table class="deadlines"><thead><tr><th>deadline task</th><th>robot</th><th>completion</th><th>deadline</th><th></th></tr></thead><tbody>${rows.join("")}</tbody></table>`;
+  const html = `${achievement(state)}<table class="deadlines"><thead><tr><th>deadline task</th><th>robot</th><th>completion</th><th>deadline</th><th></th></tr></thead><tbody>${rows.join("")}</tbody></table>`;
   if (container._html !== html) {
     container.innerHTML = html;
     container._html = html;
@@ -159,7 +188,9 @@ export function renderGantt(svg, state, now, robotOrder) {
 export function renderReplans(container, state) {
   const reps = (state.mission.replans || []).slice().reverse().slice(0, 30);
   const html = reps.map((p) => {
-    const bad = (p.refused && p.refused.length) || (p.violations && p.violations.length) || !["optimal", "feasible", "time limit", "ok"].includes(String(p.status));
+    const st = String(p.status).toLowerCase();
+    const bad = (p.refused && p.refused.length) || (p.violations && p.violations.length)
+      || ["infeasible", "error", "failed", "unbounded", "no plan", "stalled"].some((w) => st.includes(w));
     return `<div class="replan${bad ? " warn" : ""}"><span class="t">${fmtTime(p.time)}</span> <b>${esc(p.trigger)}</b> → ${esc(p.status)}`
       + `${p.objective != null ? `, objective ${fmtNum(p.objective)}` : ""}${p.calc_seconds != null ? `, ${fmtNum(p.calc_seconds, 2)} s to plan` : ""}`
       + `${p.refused && p.refused.length ? `<div class="bad small">refused: ${p.refused.map(esc).join("; ")}</div>` : ""}`
@@ -240,8 +271,8 @@ export function updateCountdowns(root, now, speed) {
   }
 }
 
-export function renderDecisions(container, qinfo) {
-  const dec = (qinfo.decisions || []).slice().reverse().slice(0, 40);
+export function renderDecisions(container, qinfo, upTo = Infinity) {
+  const dec = (qinfo.decisions || []).filter((d) => (d.answered_at ?? d.time ?? 0) <= upTo + 1e-9).reverse().slice(0, 40);
   const rates = qinfo.veto_rates || {};
   const promos = qinfo.promotions || {};
   const types = Array.from(new Set([...Object.keys(rates), ...Object.keys(promos)]));
