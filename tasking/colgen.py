@@ -97,6 +97,17 @@ def colgen_plan(
         raise ValueError(f"time_limit must be a number > 0 or None, got {time_limit!r}")
     t0 = clock()
     prep = Planner().prepare(instance, commands)
+    if prep.directives.constraints:
+        from tasking.constraints import Precede, UnsupportedConstraintError, methods_for
+
+        c = prep.directives.constraints[0]
+        why = (
+            " (a precedence couples the schedules of different robots;"
+            " the route method prices each route alone)"
+            if isinstance(c, Precede)
+            else " (the route method models no constraint object yet)"
+        )
+        raise UnsupportedConstraintError(c.label, "colgen", [m for m in methods_for(c) if m != "colgen"], why)
     if prep.requirements:
         labels = sorted({req.label for req in prep.requirements})
         raise UnsupportedCommandError(

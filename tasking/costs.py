@@ -41,6 +41,16 @@ drops one silently: it returns them in ``ModifiedCosts.conflicts``, and
 :func:`instant_pipeline` applies the ``reject`` policy (the newest
 conflicting commands are refused, the rest are allocated).
 
+Constraint objects (:mod:`tasking.constraints`) enter through their
+one-task-per-robot meaning (:meth:`~tasking.constraints.Constraint.instant`,
+level 3b): a route limit makes the pairs whose cost or completion exceeds it
+``inf``; a precedence makes ``after`` ``inf`` for every robot while
+``before`` is not done (the two cannot be done in order at once); different
+robots always holds (one task per robot); same robot has no cost form (at
+most one task of its set may be assigned, which :func:`violations` checks).
+A soft one adds its penalty per unit of violation to the pair's cost
+instead of ``inf``.
+
 What the allocators guarantee on the modified costs.  No allocator of
 :mod:`tasking.allocators` assigns an ``inf`` pair, so forbidden pairs and
 interrupted robots are always respected, and a conflict-free assignment to
@@ -95,6 +105,7 @@ class _Provenance:
     column_of: dict[int, int]  # commanded task -> row of col_src
     col_src: IntArray  # (commanded tasks, n): level-2 source of the pairs of those tasks
     bound: dict[int, int]  # robot bound to one task -> newest such assignment
+    extra_src: IntArray | None = None  # (n, m): constraint object that made the pair impossible, or -1
 
     def at(self, i: int, j: int) -> int:
         forbidden = bool(self.forbidden[i, j])
@@ -105,11 +116,15 @@ class _Provenance:
             return int(self.col_src[k, i])
         if i in self.bound:  # 2. fixed assignment, row of a bound robot
             return self.bound[i]
-        return int(self.forbid_source[i, j]) if forbidden else -1  # 3. forbidden
+        if forbidden:  # 3. forbidden
+            return int(self.forbid_source[i, j])
+        return int(self.extra_src[i, j]) if self.extra_src is not None else -1  # 3b. constraint objects
 
     def array(self) -> IntArray:
         F = self.forbidden
         source = np.where(F, self.forbid_source, -1).astype(np.int64, copy=False)
+        if self.extra_src is not None:
+            source = np.where(F, source, self.extra_src).astype(np.int64, copy=False)
         for r, lab in self.bound.items():
             source[r] = np.where(F[r], source[r], lab) if self.interrupted[r] else lab
         if self.column_of:
@@ -400,6 +415,7 @@ def modify_costs(costs: ArrayLike, directives: Directives) -> ModifiedCosts:
     C = _validated(costs, directives.forbidden.shape)
     F = directives.forbidden
     out = np.multiply(C, directives.cost_factor)  # level 4: preferences
+    extra_src = _constraint_costs(C, directives, out)  # level 3b: constraint objects
     np.copyto(out, np.inf, where=F)  # levels 1 and 3: forbidden pairs (interrupts included)
     layer = _layer(C, directives.assignments, _label_index(directives))
     for r in layer.bound_last:  # level 2: a robot bound to one task (its own column follows)
@@ -417,6 +433,7 @@ def modify_costs(costs: ArrayLike, directives: Directives) -> ModifiedCosts:
         column_of={int(q): k for k, q in enumerate(layer.tasks)},
         col_src=layer.src,
         bound=dict(layer.bound_last),
+        extra_src=extra_src,
     )
     return ModifiedCosts(
         costs=out,
@@ -427,6 +444,29 @@ def modify_costs(costs: ArrayLike, directives: Directives) -> ModifiedCosts:
         factor=directives.cost_factor,
         _provenance=provenance,
     )
+
+
+def _constraint_costs(C: FloatArray, directives: Directives, out: FloatArray) -> IntArray | None:
+    """Add each constraint object's one-task-per-robot cost (:meth:`Constraint.instant`) to ``out``.
+
+    Returns the label index of the constraint that made each pair impossible (-1 elsewhere), or
+    ``None`` when no constraint object has a cost form.
+    """
+    inst = directives.instance
+    if not directives.constraints or inst is None:
+        return None
+    src = np.full(C.shape, -1, dtype=np.int64)
+    seen = False
+    for c in directives.constraints:
+        add = c.instant(inst, C)
+        if add is None:
+            continue
+        seen = True
+        add = np.asarray(add, dtype=np.float64)
+        newly = np.isinf(add) & np.isfinite(out)
+        src[newly] = directives.labels.index(c.label)
+        out += add
+    return src if seen else None
 
 
 def refuse_newest(costs: ArrayLike, directives: Directives) -> tuple[str, ...]:
@@ -582,8 +622,11 @@ def violations(
     Returns
     -------
     tuple of str
-        One message per forbidden pair taken (forbid or interrupt) and per
-        hard assignment not met; empty when every hard command holds.
+        One message per forbidden pair taken (forbid or interrupt), per
+        hard assignment not met and per breach of a hard constraint object
+        (checked on the one-task routes: a same-robot set with two of its
+        tasks assigned, a precedence whose ``after`` is assigned without
+        ``before``, a route limit); empty when every hard command holds.
     """
     tasks = np.asarray(getattr(assignment, "tasks", assignment), dtype=np.int64)
     n, m = directives.forbidden.shape
@@ -606,4 +649,16 @@ def violations(
         holders = np.flatnonzero(tasks == a.task)
         if holders.size == 0 or int(holders[0]) not in a.robots:
             out.append(f"'{a.label}' does not hold: {tid(a.task)} is not on an allowed robot")
+    inst = directives.instance
+    hard = [c for c in directives.constraints if c.hard]
+    if hard and inst is not None:  # constraint objects check the one-task routes
+        from tasking.plan import evaluate
+
+        routes = {
+            r.id: ((inst.tasks[int(tasks[i])].id,) if tasks[i] >= 0 else ())
+            for i, r in enumerate(inst.robots)
+        }
+        ev = evaluate(inst, routes, 1, precedences=directives.precedences(inst))
+        for c in hard:
+            out.extend(c.check(inst, routes, ev))
     return tuple(out)

@@ -217,6 +217,7 @@ class _Problem:
         self.orders: list[tuple[int, int]] = []  # hard precedences: on one route, before comes first
         self.plan_hard: list[Any] = []
         self.plan_soft: list[Any] = []
+        self.route_objs: list[Any] = []
         for c in self.cons:
             if not c.hard:
                 self.plan_soft.append(c)
@@ -234,6 +235,8 @@ class _Problem:
             else:
                 if isinstance(c, Precede):
                     self.orders.append((instance.task_index(c.before), instance.task_index(c.after)))
+                elif "route" in c.forms():
+                    self.route_objs.append(c)  # a user's route-level form prunes routes early
                 self.plan_hard.append(c)
         self.whole = bool(self.prec or self.plan_hard or self.plan_soft)
 
@@ -256,7 +259,13 @@ class _Problem:
             if cost > lim + 1e-6:
                 return False
         tl = self.time_limits.get(i)
-        return not (tl is not None and tasks and end > tl + 1e-6)
+        if tl is not None and tasks and end > tl + 1e-6:
+            return False
+        if self.route_objs:
+            inst = self.instance
+            rid, ids = inst.robots[i].id, [inst.tasks[j].id for j in tasks]
+            return all(c.route_ok(inst, rid, ids) is not False for c in self.route_objs)
+        return True
 
     # ------------------------------------------------------------------ routes
     def route(self, i: int, tasks: Sequence[int]) -> _Route | None:
@@ -264,7 +273,7 @@ class _Problem:
         if len(tasks) > self.p:
             return None
         r = self._route(i, tasks)
-        rules = self.sets or self.orders or self.cost_limits or self.time_limits
+        rules = self.sets or self.orders or self.cost_limits or self.time_limits or self.route_objs
         if r is not None and rules and not self._rules_ok(i, r.tasks, r.end):
             return None
         return r

@@ -361,7 +361,10 @@ class Planner:
         chosen = getattr(callback, "chosen", None)
         live = {r.label for r in reqs}  # a refused precedence no longer makes anyone wait
         prec = tuple(
-            pr for c in prep.directives.constraints if c.label in live for pr in c.schedule_precedences(instance)
+            pr
+            for c in prep.directives.constraints
+            if c.label in live
+            for pr in c.schedule_precedences(instance)
         )
         if res.status is Status.STOPPED and isinstance(chosen, PlanIncumbent):
             # the supervisor stopped on an earlier incumbent than the solver's last one

@@ -377,3 +377,61 @@ def test_readme_user_constraint_and_testing_sections_run_together(monkeypatch: p
     assert len(kit.strip().splitlines()) <= 10
     monkeypatch.chdir(root)
     exec(compile(example + "\n" + kit, "README.md", "exec"), {})
+
+
+# ------------------------------------------------------------------ other methods
+
+
+def test_instant_pipeline_gives_each_kind_its_one_task_meaning() -> None:
+    from tasking.costs import instant_pipeline, violations
+
+    inst = line()
+    ids = ([r.id for r in inst.robots], [t.id for t in inst.tasks])
+    res = instant_pipeline(inst, [Precede(before="t1", after="t2"), RouteLimit(robots=("a",), max_cost=5)])
+    C = res.modified.costs
+    assert np.isinf(C[:, 1]).all()  # t2 waits for t1, which is not done
+    assert np.isinf(C[0, 0]) and C[0, 2] == 5.0  # a cannot reach t1 within 5; t3 costs exactly 5
+    assert res.modified.explain(0, 0) == "#1 limit a: travel <= 5"
+    assert violations([-1, 1], res.directives, *ids) == (
+        "'#0 t1 before t2' does not hold: t2 is planned without t1",
+    )
+    same = instant_pipeline(inst, [SameRobot(tasks=("t1", "t2")), DifferentRobots(tasks=("t1", "t2"))])
+    assert np.array_equal(same.modified.costs, inst.costs[:, 0, :])  # neither has a cost form
+    assert violations([1, 0], same.directives, *ids) == (
+        "'#0 t1, t2 on one robot' does not hold: its tasks are on 2 robots",
+    )
+    soft = instant_pipeline(inst, [RouteLimit(robots=("a",), max_cost=5, hard=False, penalty=2.0)])
+    assert soft.modified.costs[0, 0] == 9.0 + 2.0 * 4.0
+
+
+def test_colgen_refuses_constraint_objects_by_name() -> None:
+    from tasking.colgen import colgen_plan
+
+    with pytest.raises(
+        UnsupportedConstraintError, match=r"'#0 t1 before t2': colgen cannot enforce it \(a precedence"
+    ):
+        colgen_plan(line(), commands=[Precede(before="t1", after="t2")], time_limit=5)
+    with pytest.raises(UnsupportedConstraintError, match="methods that can: exact, circuit, lns, portfolio"):
+        colgen_plan(line(), commands=[SameRobot(tasks=("t1", "t2"), hard=False)], time_limit=5)
+
+
+@pytest.mark.parametrize("peer", ["ortools", "pyvrp"])
+def test_peers_translate_what_they_can_and_list_the_rest(peer: str) -> None:
+    from tasking.peers import peer_available, solve_peer
+
+    if not peer_available(peer):
+        pytest.skip(f"{peer} not installed")
+    inst = line()
+    cmds = [
+        Precede(before="t1", after="t2", lag=3),
+        RouteLimit(robots=("a",), max_time=6),
+        SameRobot(tasks=("t1", "t3")),
+    ]
+    res = solve_peer(peer, inst, commands=cmds, time_limit=1.0)
+    prep = Planner().prepare(inst, cmds)
+    untranslated = {u.split(": ")[0] for u in res.untranslated}
+    expected = {"#0 t1 before t2 by at least 3", "#2 t1, t3 on one robot"} if peer == "pyvrp" else set()
+    assert untranslated == expected
+    assert res.plan.status.has_plan
+    live = [c for c in prep.directives.all_constraints if c.label not in untranslated]
+    assert validate(prep.instance, res.plan, constraints=live) == []

@@ -54,13 +54,17 @@ Routes = Mapping[str, Sequence[str]]
 
 METHOD_FORMS: dict[str, str] = {
     "exact": "milp",
-    "thesis": "milp",
     "circuit": "circuit",
     "lns": "check",
     "portfolio": "check",
-    "colgen": "route",
 }
-"""The form of a constraint each planning method reads (formulation names for the model-based ones)."""
+"""The form of a constraint each planning method reads (formulation names for the model-based ones).
+
+The ``thesis`` formulation takes the thesis's commands only (its index has
+no scheduled-task or move quantities: a constraint object is refused when
+the model is built), and colgen refuses every constraint object; the
+``route`` form (:meth:`Constraint.route_ok`) is read by the LNS.
+"""
 
 
 class UnsupportedConstraintError(ValueError):
@@ -196,6 +200,15 @@ class Constraint(Command):
 
     def route_ok(self, instance: Instance, robot: str, route: Sequence[str]) -> bool | None:
         """Whether one robot's route is acceptable; ``None``: no route-level form."""
+        return None
+
+    def instant(self, instance: Instance, costs: Any) -> Any:
+        """Its one-task-per-robot meaning: an ``(n, m)`` array added to the instantaneous costs.
+
+        ``inf`` makes a pair impossible (hard), a finite value is the soft
+        penalty of taking the pair; ``None`` (default): no cost form (the
+        allocation is still checked by :func:`tasking.costs.violations`).
+        """
         return None
 
     def forms(self) -> frozenset[str]:

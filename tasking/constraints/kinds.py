@@ -150,6 +150,12 @@ class Precede(Constraint):
     def schedule_precedences(self, instance: Instance) -> tuple[Precedence, ...]:
         return ((self.before, self.after, self.lag),)
 
+    def instant(self, instance: Instance, costs: Any) -> Any:
+        # one task per robot, now: `after` must wait for `before`, which is not done yet
+        out = np.zeros((instance.n, instance.m))
+        out[:, instance.task_index(self.after)] = math.inf if self.hard else self.penalty
+        return out
+
 
 @dataclass(frozen=True)
 class SameRobot(Constraint):
@@ -363,6 +369,26 @@ class RouteLimit(Constraint):
         ev = evaluate(instance, {robot: tuple(route)}, max(1, len(route)))
         oc, ot = self._over(instance, robot, route, ev.completion_times[route[-1]] if route else None)
         return oc <= _TOL and ot <= _TOL
+
+    def instant(self, instance: Instance, costs: Any) -> Any:
+        over = self.pair_over(instance, np.asarray(costs, dtype=np.float64))
+        if self.hard:
+            return np.where(over > _TOL, math.inf, 0.0)
+        return self.penalty * over
+
+    def pair_over(self, instance: Instance, costs: np.ndarray) -> np.ndarray:
+        """``(n, m)`` amount by which a one-task route over each pair breaks the limits (0: within)."""
+        out = np.zeros((instance.n, instance.m))
+        t_min = np.array([t.t_min for t in instance.tasks], dtype=np.float64)
+        for r in self._robots(instance):
+            i = instance.robot_index(r)
+            with np.errstate(invalid="ignore"):
+                if self.max_cost is not None:
+                    out[i] += np.where(np.isfinite(costs[i]), np.maximum(0.0, costs[i] - self.max_cost), 0.0)
+                if self.max_time is not None:
+                    done = np.maximum(instance.t_now + instance.times[i, 0, :], t_min)
+                    out[i] += np.where(np.isfinite(done), np.maximum(0.0, done - self.max_time), 0.0)
+        return out
 
     def pair_limits(self, instance: Instance) -> np.ndarray:
         """``(n, m)`` mask of the robot-task pairs a one-task route breaks (the instantaneous meaning)."""

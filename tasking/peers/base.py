@@ -414,7 +414,9 @@ def finish(
         return PeerResult(empty, peer, dedupe(translated), listed, time.perf_counter() - t0)
     assert routes is not None, "a plan status needs routes"
     plan_routes = {r.id: tuple(inst.tasks[j].id for j in routes[i]) for i, r in enumerate(inst.robots)}
-    broken = list(evaluate(inst, plan_routes, prob.p).violations)
+    broken = list(
+        evaluate(inst, plan_routes, prob.p, precedences=prob.directives.precedences(inst)).violations
+    )
     cmd = prob.directives.violations(inst, plan_routes)
     untrans = {lab for lab, _ in untranslated}
     bad_cmd = [v for v in cmd if not any(f"'{lab}'" in v for lab in untrans)]
@@ -442,6 +444,7 @@ def finish(
         backend=peer,
         formulation=peer,
         solve_seconds=solve_seconds,
+        precedences=prob.directives.precedences(inst),
     )
     plan = replace(
         plan,

@@ -46,6 +46,17 @@ the MILP):
   on the routing solver;
 - exclude sequence (``ExcludeReq``): the move gets the transit ``p + 1`` in
   that robot's ``Count`` matrix (the successor is impossible for it).
+- same robot / different robots (hard ``SameRobotReq``, ``DifferentRobotsReq``):
+  for each pair of the set, both active implies equal (unequal) ``VehicleVar``;
+- precede (hard ``PrecedeReq``): ``after`` active implies ``before`` active,
+  and through the ``Time`` dimension (built for it) the completion cumul of
+  ``after`` is at least ``before``'s plus the lag when both are active; the
+  wait is slack, charged as idle;
+- route limit (hard ``RouteLimitReq``): ``max_time`` bounds the end cumul of
+  the vehicle's ``Time`` dimension, ``max_cost`` is the capacity of a travel
+  dimension with the scaled move costs as transits.
+
+Soft constraint objects are listed as untranslated.
 
 Search: ``PATH_CHEAPEST_ARC`` first solution, ``GUIDED_LOCAL_SEARCH``, the
 time limit minus the build time.  Routing search is single-threaded and has
@@ -75,7 +86,16 @@ from typing import Any
 
 import numpy as np
 
-from formulations.requirements import AssignReq, ExcludeReq, ForbidReq, GroupReq
+from formulations.requirements import (
+    AssignReq,
+    DifferentRobotsReq,
+    ExcludeReq,
+    ForbidReq,
+    GroupReq,
+    PrecedeReq,
+    RouteLimitReq,
+    SameRobotReq,
+)
 from tasking.peers.base import (
     PeerProblem,
     PeerResult,
@@ -148,6 +168,7 @@ def solve_ortools(
     within = np.full(m, p, dtype=np.int64)
     same: list[list[int]] = []
     at_least: list[tuple[list[int], int]] = []
+    objects: list[Any] = []
     for req in prob.requirements:
         if isinstance(req, ForbidReq):
             forbidden[req.robots, req.tasks] = True
@@ -167,8 +188,13 @@ def solve_ortools(
                 at_least.append((tasks, req.min_tasks))
         elif isinstance(req, ExcludeReq):
             bad[req.robots, req.a + 1, req.b] = True
-        else:  # pragma: no cover - every requirement kind is handled above
-            untranslated.append((req.label, f"unknown requirement {type(req).__name__}"))
+        elif req.slack is None and isinstance(
+            req, SameRobotReq | DifferentRobotsReq | PrecedeReq | RouteLimitReq
+        ):
+            objects.append(req)  # posted on the routing model below
+        else:
+            why = "soft constraint objects have no routing form" if req.slack is not None else None
+            untranslated.append((req.label, why or f"OR-Tools routing cannot express {type(req).__name__}"))
             continue
         translated.append(req.label)
     unreachable = ~prob.possible.any(axis=1)  # (n, m): robot r cannot enter task j from anywhere
@@ -198,8 +224,13 @@ def solve_ortools(
         for veh in np.flatnonzero(banned[:, j]).tolist():
             vv.RemoveValue(veh)
 
-    if prob.timed:
-        H = prob.time_bound
+    needs_time = any(
+        isinstance(r, PrecedeReq) or (isinstance(r, RouteLimitReq) and r.max_time is not None)
+        for r in objects
+    )
+    if prob.timed or needs_time:
+        H = prob.time_bound + sum(round(r.lag * 1000) for r in objects if isinstance(r, PrecedeReq))
+        H += m * int(prob.duration.max(initial=0))  # waits for other robots lengthen schedules
         time_cbs = register(node_matrices(prob.duration, bad, 0))  # bad moves are barred by Count
         rt.AddDimensionWithVehicleTransits(time_cbs, H, H, False, "Time")
         tdim = rt.GetDimensionOrDie("Time")
@@ -230,6 +261,8 @@ def solve_ortools(
             slv.Sum([slv.IsEqualCstVar(rt.VehicleVar(idx[j]), v) for j in tasks]) for v in range(n)
         ]
         slv.Add(slv.Max(per_vehicle) >= k)
+    for req in objects:  # constraint objects: same vehicle, different vehicles, precedence, route limits
+        _post_object(rt, slv, req, idx, n, prob)
 
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
@@ -283,3 +316,41 @@ def solve_ortools(
         untranslated=untranslated,
         notes=notes,
     )
+
+
+def _post_object(rt: Any, slv: Any, req: Any, idx: list[int], n: int, prob: PeerProblem) -> None:
+    """Post one hard constraint object on the routing model (module docstring)."""
+    act = rt.ActiveVar
+    veh = rt.VehicleVar
+    if isinstance(req, SameRobotReq | DifferentRobotsReq):
+        J = list(req.tasks)
+        for x, a in enumerate(J):
+            for b in J[x + 1 :]:
+                both = act(idx[a]) * act(idx[b])
+                if isinstance(req, SameRobotReq):  # both planned => one vehicle
+                    slv.Add(both * (veh(idx[a]) - veh(idx[b])) == 0)
+                else:  # both planned => two vehicles
+                    slv.Add(slv.IsDifferentVar(veh(idx[a]), veh(idx[b])) + (1 - both) >= 1)
+    elif isinstance(req, PrecedeReq):
+        tdim = rt.GetDimensionOrDie("Time")
+        a, b = idx[req.before], idx[req.after]
+        lag = round(req.lag * 1000)
+        big = prob.time_bound * 4 + lag
+        slv.Add(act(b) <= act(a))
+        slv.Add(tdim.CumulVar(b) - tdim.CumulVar(a) + big * (2 - act(a) - act(b)) >= lag)
+    elif isinstance(req, RouteLimitReq):
+        if req.max_time is not None:
+            tdim = rt.GetDimensionOrDie("Time")
+            limit = max(prob.t_now, int(req.max_time * 1000 + 1e-9))
+            for v in req.robots:
+                tdim.CumulVar(rt.End(v)).SetMax(limit)
+        if req.max_cost is not None:
+            cs = prob.cost_scale
+            budget = int(req.max_cost * cs + 1e-9)
+            cost = np.where(prob.possible, prob.cost, 0)
+            cbs = [
+                rt.RegisterTransitMatrix(node_matrices(cost, ~prob.possible, 0)[v].tolist()) for v in range(n)
+            ]
+            big = int(cost.sum()) + 1
+            caps = [budget if v in req.robots else big for v in range(n)]
+            rt.AddDimensionWithVehicleTransitAndCapacity(cbs, 0, caps, True, f"Travel {req.label}")

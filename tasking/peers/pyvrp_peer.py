@@ -68,10 +68,17 @@ What it cannot express
   listed as untranslated.
 - The idle cost when ``K < alpha_idle E`` on some move (above), and the
   estimated lateness of unscheduled tasks (approximated in the prize).
+
+Constraint objects: a hard route limit is PyVRP's per-vehicle shift end
+(``tw_late``: ``max_time``) and maximum distance (``max_cost``, when the
+distance is the travel cost itself); precedences, same-robot and
+different-robots sets and every soft constraint object are listed as
+untranslated.
 """
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections.abc import Mapping, Sequence
@@ -79,8 +86,9 @@ from typing import Literal
 
 import numpy as np
 
-from formulations.requirements import AssignReq, ExcludeReq, ForbidReq, GroupReq
+from formulations.requirements import AssignReq, ExcludeReq, ForbidReq, GroupReq, RouteLimitReq
 from tasking.peers.base import (
+    TIME_SCALE,
     PeerProblem,
     PeerResult,
     finish,
@@ -136,6 +144,7 @@ def solve_pyvrp(
     untranslated: list[tuple[str, str]] = []
     bad = ~prob.possible
     required = np.zeros(m, dtype=np.bool_)
+    limits: list[RouteLimitReq] = []
     for req in prob.requirements:
         if isinstance(req, ForbidReq):
             bad[req.robots, :, req.tasks] = True
@@ -164,8 +173,12 @@ def solve_pyvrp(
         elif isinstance(req, GroupReq):
             untranslated.append((req.label, "PyVRP has no same-vehicle constraint"))
             continue
-        else:  # pragma: no cover - every requirement kind is handled above
-            untranslated.append((req.label, f"unknown requirement {type(req).__name__}"))
+        elif isinstance(req, RouteLimitReq) and req.slack is None:
+            limits.append(req)
+            continue  # translated below, once the distance matrix is known
+        else:
+            why = "soft constraint objects have no PyVRP form" if req.slack is not None else None
+            untranslated.append((req.label, why or f"PyVRP cannot express {type(req).__name__}"))
             continue
         translated.append(req.label)
     if m == 0:
@@ -227,6 +240,22 @@ def solve_pyvrp(
     ]
     depots = [pyvrp.Depot(location=m + r, name=prob.instance.robots[r].id) for r in range(n)]
     depots.append(pyvrp.Depot(location=m + n, name="end"))
+    # route limits: the shift end bounds the end depot's arrival (moves to it are free), and the
+    # travel budget is PyVRP's maximum distance when the distance is the travel cost itself
+    tw_late_of = [H] * n
+    max_dist = [pyvrp.VehicleType().max_distance] * n
+    for lim in limits:
+        if lim.max_cost is not None and duration_cost:
+            untranslated.append((lim.label, "max_cost with idle costs folded into the distance"))
+            continue
+        for r in lim.robots:
+            if lim.max_time is not None:
+                tw_late_of[r] = min(
+                    tw_late_of[r], max(prob.t_now, math.floor(lim.max_time * TIME_SCALE + 1e-9))
+                )
+            if lim.max_cost is not None:
+                max_dist[r] = min(max_dist[r], math.floor(lim.max_cost * prob.cost_scale + 1e-9))
+        translated.append(lim.label)
     vehicle_types = [
         pyvrp.VehicleType(
             num_available=1,
@@ -234,7 +263,8 @@ def solve_pyvrp(
             start_depot=r,
             end_depot=n,
             tw_early=prob.t_now,
-            tw_late=H,
+            tw_late=tw_late_of[r],
+            max_distance=max_dist[r],
             start_late=prob.t_now,
             unit_distance_cost=1,
             unit_duration_cost=duration_cost,
