@@ -81,8 +81,23 @@ def _peer_child(
         conn.close()
 
 
-def _score(plan: Plan) -> float:
-    return plan.objective if math.isfinite(plan.objective) else math.inf
+def _score(plan: Plan, prices: Mapping[str, float] | None = None) -> float:
+    """Objective plus the soft constraint objects' penalties (``prices``: label -> penalty per unit)."""
+    if not math.isfinite(plan.objective):
+        return math.inf
+    return plan.objective + sum((prices or {}).get(lab, 0.0) * amount for lab, amount in plan.violated)
+
+
+def _soft_violated(prep: Any, plan: Plan) -> tuple[tuple[str, float], ...]:
+    """Soft constraint objects ``plan`` violates, with the amount (as the LNS reports them)."""
+    from tasking.plan import evaluate
+
+    soft = [c for c in prep.directives.constraints if not c.hard]
+    if not soft:
+        return ()
+    ev = evaluate(prep.instance, plan.routes, plan.horizon, precedences=plan.precedences)
+    out = ((c.label, float(c.violation(prep.instance, plan.routes, ev))) for c in soft)
+    return tuple((lab, v) for lab, v in out if v > 1e-9)
 
 
 def _context() -> Any:
@@ -166,6 +181,7 @@ def portfolio_plan(
         child.close()
         members.append(_Member(name, k, proc, parent))
     prep = Planner().prepare(instance, cmds)
+    prices = {c.label: float(c.penalty) for c in prep.directives.constraints if not c.hard}
     rounds = epochs if members else 1
     routes: Mapping[str, Sequence[str]] | None = start
     best: tuple[str, Plan] | None = None
@@ -190,8 +206,8 @@ def portfolio_plan(
                     candidates.append((mb.name, got))
             if best is not None:
                 candidates.append(best)  # a member may return worse than its start
-            winner = min(candidates, key=lambda c: _score(c[1]))
-            if best is None or _score(winner[1]) < _score(best[1]):
+            winner = min(candidates, key=lambda c: _score(c[1], prices))
+            if best is None or _score(winner[1], prices) < _score(best[1], prices):
                 wins[winner[0]] = wins.get(winner[0], 0) + 1
                 best = winner
             routes = best[1].routes
@@ -251,10 +267,11 @@ def _collect(mb: _Member, prep: Any, horizon: int, budget: float) -> Plan | str:
     if status != "ok" or routes is None:
         mb.alive = False
         return f"{mb.name} skipped: {msg or 'no plan'}"
-    plan = plan_from_routes(prep.instance, routes, horizon, backend=mb.name)
+    prec = prep.directives.precedences(prep.instance)
+    plan = plan_from_routes(prep.instance, routes, horizon, backend=mb.name, precedences=prec)
     problems = validate(prep.instance, plan)
     problems += prep.directives.violations(prep.instance, plan.routes)
     if problems:
         mb.alive = False
         return f"{mb.name} skipped: {problems[0]}"
-    return plan
+    return replace(plan, violated=_soft_violated(prep, plan))
