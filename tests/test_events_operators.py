@@ -112,7 +112,7 @@ def test_change_errors_name_the_operator_and_field():
         Change(output="x.c", input="x", delta=1, direction="up")
     assert exc.value.field == "change 'x.c'.direction"
     op = Change(output="x.c", input="x", value="v", delta=1)
-    with pytest.raises(EventError, match="has no a numeric parameter 'v'") as exc:
+    with pytest.raises(EventError, match="has no numeric parameter 'v'") as exc:
         derived([op], [ev(0, "x", w=1)])
     assert exc.value.field == "change 'x.c'.value"
     vec = Change(output="x.c", input="x", value="v", delta=1, direction="increase")

@@ -137,16 +137,16 @@ def test_change_runtime_errors_name_the_operator_and_the_event():
     op = Change(output="s.changed", input="s.v", delta=1.0)
     with pytest.raises(EventError) as exc:
         run(op, [Event("s.v", 0.0, "r1", params={"other": 1.0})])
-    assert "s.changed" in str(exc.value) and "event s.v at 0 has no a numeric parameter 'value'" in str(
+    assert "s.changed" in str(exc.value) and "event s.v at 0 has no numeric parameter 'value'" in str(
         exc.value
     )
     with pytest.raises(EventError) as exc:  # a boolean is not a number here
         run(op, [Event("s.v", 0.0, "r1", params={"value": True})])
-    assert "event s.v at 0 has no a numeric parameter 'value'" in str(exc.value)
+    assert "event s.v at 0 has no numeric parameter 'value'" in str(exc.value)
     loc = Change(output="r.moved", input="r.pose", value="location", delta=1.0)
     with pytest.raises(EventError) as exc:
         run(loc, [Event("r.pose", 0.0, "r1")])
-    assert "event r.pose at 0 has no a location" in str(exc.value)
+    assert "event r.pose at 0 has no location" in str(exc.value)
     with pytest.raises(EventError) as exc:
         run(loc, moves([(0.0, 0.0), (1.0, 1.0, 1.0)]))
     assert "do not have the same dimension" in str(exc.value)

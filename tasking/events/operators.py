@@ -336,7 +336,7 @@ class _ChangeRuntime(Runtime):
         raw: Any = ev.location if name == "location" else ev.params.get(name)
         v = _as_value(raw)
         if v is None:
-            what = "a location" if name == "location" else f"a numeric parameter {name!r}"
+            what = "location" if name == "location" else f"numeric parameter {name!r}"
             raise EventError(f"{self.where}.value", f"event {ev.type} at {ev.time:g} has no {what}")
         return v
 
