@@ -28,7 +28,7 @@ event-detail drawer is filled and the next frame has run).
 
 The screenshot ``bench/results/console.png`` is the shipped
 ``instances/scenarios/robocup2009.json`` at 4x speed, mid-mission, after
-the supervisor forbade one planned task to its robot through the page.
+the supervisor assigned task 7 to the UAV through the page (as in 7.4.2).
 Writes ``bench/results/console_latency.md`` (``_quick`` with ``--quick``).
 """
 
@@ -296,8 +296,8 @@ def latency(rate: float, seconds: float, robots: int, shot: bool = True) -> dict
     }
 
 
-def screenshot(path: Path, at: float = 36.0, speed: float = 4.0) -> float:
-    """The shipped robocup2009 scenario mid-mission (one forbid given through the page); the mission time."""
+def screenshot(path: Path, at: float = 30.0, speed: float = 4.0) -> float:
+    """The shipped robocup2009 scenario mid-mission, task 7 assigned to the UAV through the page; its time."""
     from playwright.sync_api import sync_playwright
 
     from tasking.backends import SolveOptions
@@ -332,19 +332,15 @@ def screenshot(path: Path, at: float = 36.0, speed: float = 4.0) -> float:
                 page.wait_for_selector("#map [data-robot]", timeout=30_000)
                 srv.driver.start()
                 page.wait_for_function(
-                    "() => { const s = window.__console.state; return s && s.mission.time > 3"
-                    " && s.robots.some(r => r.route.length >= 2); }",
+                    "() => { const s = window.__console.state; return s && s.mission.time > 3; }",
                     timeout=60_000,
                 )
-                robot, task = page.evaluate(
-                    "() => { const r = window.__console.state.robots.find(r => r.route.length >= 2);"
-                    " return [r.id, r.route[r.route.length - 1]]; }"
-                )
-                page.click(
-                    f"#tasks [data-task-row='{task}'] button[data-action=forbid][data-robot='{robot}']"
-                )
+                # thesis 7.4.2's supervised run: the UAV gets task 7 (beyond the stepfields) first
+                page.click("#tasks [data-task-row='7'] button[data-action=assign][data-robot='uav']")
                 limit = int(1000 * (at / speed + 60))
                 page.wait_for_function(f"() => window.__console.state.mission.time >= {at}", timeout=limit)
+                # the click scrolled the task list; the supervisor reads it from the top (late, active first)
+                page.evaluate("() => { document.querySelector('#tasks').scrollTop = 0; }")
                 page.wait_for_timeout(300)
                 t = float(page.evaluate("() => window.__console.state.mission.time"))
                 page.screenshot(path=str(path))
@@ -455,7 +451,8 @@ def report(runs: list[dict[str, Any]], quick: bool, shot_time: float | None) -> 
             "## Screenshot",
             "",
             "`bench/results/console.png`: `instances/scenarios/robocup2009.json` at 4x speed, "
-            f"mission time {shot_time:.1f} s, one forbid given through the page's task list.",
+            f"mission time {shot_time:.1f} s, task 7 assigned to the UAV through the page's task list "
+            "at 3 s.",
         ]
     if quick:
         lines += ["", "(--quick: short streams; the figures are indicative.)"]

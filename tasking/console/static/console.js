@@ -176,10 +176,19 @@ function renderAttention() {
   const unacked = S.errorQueue.length;
   if (unacked) items.push({ level: "error", text: `${unacked} error${unacked > 1 ? "s" : ""} to acknowledge`, target: "#error-popup" });
   const unplanned = unplannedCount(st);
+  // one item per problem, naming the robots that have it (a team-wide problem is one line)
+  const byProblem = new Map();
   for (const r of st.robots) {
     for (const p of robotProblems(r, now, unplanned)) {
-      if (p.level === "error" || p.level === "warning") items.push({ level: p.level, text: `${r.id}: ${p.text}`, target: `[data-robot-card="${CSS.escape(r.id)}"]` });
+      if (p.level !== "error" && p.level !== "warning") continue;
+      const key = `${p.level}|${p.text}`;
+      if (!byProblem.has(key)) byProblem.set(key, { level: p.level, text: p.text, robots: [] });
+      byProblem.get(key).robots.push(r.id);
     }
+  }
+  for (const g of byProblem.values()) {
+    const who = g.robots.length > 4 ? `${g.robots.slice(0, 3).join(", ")} and ${g.robots.length - 3} more` : g.robots.join(", ");
+    items.push({ level: g.level, text: `${who}: ${g.text}`, target: `[data-robot-card="${CSS.escape(g.robots[0])}"]` });
   }
   const q = openQueries();
   if (q.length) {

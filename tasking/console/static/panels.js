@@ -311,7 +311,7 @@ function pairsInForce(commands) {
   return { assign, forbid };
 }
 
-const STATE_ORDER = { active: 0, planned: 1, open: 2, late: 3, done: 4, deleted: 5 };
+const STATE_ORDER = { late: 0, active: 1, planned: 2, open: 3, done: 4, deleted: 5 };
 
 export function renderTasks(container, state, readOnly, selected) {
   const robots = state.robots.map((r) => r.id);
@@ -331,7 +331,7 @@ export function renderTasks(container, state, readOnly, selected) {
   syncRows(container.querySelector("tbody"), tasks, (t) => {
     const closed = t.state === "done" || t.state === "late";
     const dis = closed ? " disabled" : "";
-    const cells = readOnly ? "" : `<td class="acts">${robots.map((r) => {
+    const cells = readOnly ? "" : closed ? '<td class="acts"></td><td></td>' : `<td class="acts">${robots.map((r) => {
       const a = assign.has(`${r}|${t.id}`);
       const f = forbid.has(`${r}|${t.id}`) || forbid.has(`${r}|*`) || forbid.has(`*|${t.id}`);
       return `<span class="rb${t.robot === r ? " current" : ""}"><span class="rn">${esc(r)}</span>`
