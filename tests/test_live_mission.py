@@ -17,7 +17,7 @@ from tasking.commands import Assign, CommandError, Forbid
 from tasking.events import Event, EventError, PolicySet, TagPolicy
 from tasking.planner import Planner
 from tasking.queries import INCUMBENT_TYPE, Mode, ModePolicy
-from tasking.sim import RobotLost, load_scenario, run_sim
+from tasking.sim import RobotLost, SimError, load_scenario, run_sim
 from tasking.sim.live import LiveMission, MissionReplay
 
 SCENARIO = "instances/scenarios/robocup2009.json"
@@ -351,3 +351,23 @@ def test_arguments_are_checked(sc):
     with pytest.raises(Exception, match="closed"):
         live.advance(1.0)
     assert math.isfinite(live.time)
+
+
+def test_a_failing_step_stops_the_mission_with_status_error(sc):
+    class Failing(Planner):
+        def solve(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+            raise RuntimeError("solver exploded")
+
+    live = mission(sc, allocator=None, planner=Failing(backend="highs"), horizon=1)
+    try:
+        with pytest.raises(RuntimeError, match="exploded"):
+            live.advance(1.0)
+        snap = live.snapshot()
+        assert snap["mission"]["status"] == "error" and "solver exploded" in snap["mission"]["error"]
+        (ev,) = live.events_json(criticality="error")["events"]
+        assert ev["type"] == "mission.error" and "solver exploded" in ev["text"]
+        assert live.advance(5.0) == 0.0  # stays stopped
+        with pytest.raises(SimError, match="over"):
+            live.submit({"kind": "resume", "robot": "uav"})
+    finally:
+        live.close()

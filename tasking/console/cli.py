@@ -190,8 +190,9 @@ def run(args: argparse.Namespace) -> int:
         failures: list[BaseException] = []
 
         def failed(exc: BaseException) -> None:
+            # the page keeps showing the situation (status "error", a mission.error event)
             failures.append(exc)
-            server.should_exit = True
+            print(f"tasking: error: the mission stopped: {exc}", file=sys.stderr, flush=True)
 
         port = sock.getsockname()[1]
         shown = f"[{args.host}]" if ":" in args.host else args.host
@@ -208,7 +209,6 @@ def run(args: argparse.Namespace) -> int:
         with contextlib.suppress(KeyboardInterrupt):  # uvicorn re-raises the Ctrl-C it handled gracefully
             server.run(sockets=[sock])
         if failures:
-            print(f"tasking: error: the mission stopped: {failures[0]}", file=sys.stderr)
             return 1
         print(
             "tasking console: stopped" + (f" at mission time {mission.time:.1f} s" if driver else ""),

@@ -37,6 +37,7 @@ solve, waiting for exactly that answer).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time as _time
@@ -57,7 +58,7 @@ from tasking.commands import (
 from tasking.events.config import Rules
 from tasking.events.engine import Engine
 from tasking.events.errors import EventError
-from tasking.events.event import Event
+from tasking.events.event import Criticality, Event
 from tasking.events.policies import PolicyManager, PolicySet
 from tasking.events.tags import TagRegistry
 from tasking.instance import Instance, Task
@@ -279,6 +280,7 @@ class LiveMission:
             raise
         # run-time state
         self.finished: str | None = None
+        self.error: str | None = None  # why a step failed (status "error")
         self.stopped = False
         self.paused = False
         self.speed = 1.0
@@ -500,7 +502,7 @@ class LiveMission:
         else:
             cmds = self.parse_commands(commands)
         with self._lock:
-            if self.finished is not None or self.stopped:
+            if self.finished is not None or self.stopped or self.error is not None:
                 raise SimError("mission", f"is over ({self.status}); no more commands")
             out = []
             with self._inbox_lock:  # ids are also given by query answers (false positives)
@@ -798,64 +800,100 @@ class LiveMission:
 
         Queued commands and events are taken in first; a re-plan happens at
         the current time, without mission time passing.
+
+        Raises
+        ------
+        SimError
+            ``until`` if it is not a number; ``mission`` if the mission is closed.
+        Exception
+            Whatever a step raised (a planner error, say): the mission then
+            stops with status ``error``, the message in :attr:`error` and in a
+            ``mission.error`` event (criticality error), and the exception is
+            re-raised.
         """
         if isinstance(until, bool) or not isinstance(until, int | float) or math.isnan(until):
             raise SimError("until", f"must be a number, got {until!r}")
         with self._lock:
             if self._closed:
                 raise SimError("mission", "is closed")
-            if self.finished is not None or self.stopped:
+            if self.finished is not None or self.stopped or self.error is not None:
                 self.queries.poll()
                 return self.sim.time
-            ms = self.mission
-            until = min(float(until), self.until)
-            if self._apply_inbox():
-                self._target = None  # decide again now: a command or an event came in
-            self._pull_events()
-            guard = 0
-            while True:
-                guard += 1
-                if guard > 100_000:
-                    raise SimError("max_steps", "the mission made no progress in 100000 passes")
-                if self._target is None:
-                    status, target = ms.decide(self.until)
-                    self._pull_events()
-                    if len(ms.steps) > self._plan_seen:
-                        self._after_plan()
-                    if status is not None:
-                        self.finished = "time limit" if status == "until" else status
-                        break
-                    self._maybe_snapshot()
-                    if target is None:
-                        continue
-                    self._target = target
-                t = self._target
-                if t <= until + _EPS:
-                    self.sim.run_until(t)
-                    self._target = None
-                    self._pull_events()
-                    self.queries.poll()
-                    if self._apply_inbox():
-                        self._pull_events()
-                    continue
-                if until > self.sim.time:
-                    self.sim.run_until(until)
-                    self._pull_events()
-                break
-            self._engine.advance(self.sim.time)
-            self._flush_events()
-            self.queries.poll()
-            self._sample_paths()
-            self.version += 1
-            if self.finished:
-                self.record_snapshot()
-            else:
-                self._maybe_snapshot()
-            if self.finished:
-                self._record_logs()
+            try:
+                self._run_to(min(float(until), self.until))
+            except Exception as exc:
+                self._fail(exc)
+                raise
             reached = self.sim.time
         self._notify("changed", None)
         return reached
+
+    def _run_to(self, until: float) -> None:
+        """The body of :meth:`advance` (under the lock)."""
+        ms = self.mission
+        if self._apply_inbox():
+            self._target = None  # decide again now: a command or an event came in
+        self._pull_events()
+        guard = 0
+        while True:
+            guard += 1
+            if guard > 100_000:
+                raise SimError("max_steps", "the mission made no progress in 100000 passes")
+            if self._target is None:
+                status, target = ms.decide(self.until)
+                self._pull_events()
+                if len(ms.steps) > self._plan_seen:
+                    self._after_plan()
+                if status is not None:
+                    self.finished = "time limit" if status == "until" else status
+                    break
+                self._maybe_snapshot()
+                if target is None:
+                    continue
+                self._target = target
+            t = self._target
+            if t <= until + _EPS:
+                self.sim.run_until(t)
+                self._target = None
+                self._pull_events()
+                self.queries.poll()
+                if self._apply_inbox():
+                    self._pull_events()
+                continue
+            if until > self.sim.time:
+                self.sim.run_until(until)
+                self._pull_events()
+            break
+        self._engine.advance(self.sim.time)
+        self._flush_events()
+        self.queries.poll()
+        self._sample_paths()
+        self.version += 1
+        if self.finished:
+            self.record_snapshot()
+            self._record_logs()
+        else:
+            self._maybe_snapshot()
+
+    def _fail(self, exc: Exception) -> None:
+        """A step raised: stop with status ``error``, say why in an event and in the state."""
+        self.error = f"{type(exc).__name__}: {exc}" if not isinstance(exc, ValueError) else str(exc)
+        self.version += 1
+        with contextlib.suppress(Exception):  # the event path itself may be what failed
+            self._batch.clear()
+            ev = Event(
+                "mission.error",
+                max(self.sim.time, self._engine.clock),
+                "team",
+                criticality=Criticality.ERROR,
+                text="the mission stopped: {message}",
+                params={"message": self.error},
+            )
+            self._engine.push(ev)
+            self._flush_events()
+        with contextlib.suppress(Exception):
+            self.record_snapshot()
+            self._record_logs()
 
     def _pull_events(self) -> None:
         """New simulator events into the event pipeline (in time order)."""
@@ -932,9 +970,11 @@ class LiveMission:
 
     @property
     def status(self) -> str:
-        """``running``, ``paused``, ``complete``, ``stalled``, ``time limit`` or ``stopped``."""
+        """``running``, ``paused``, ``complete``, ``stalled``, ``time limit``, ``error`` or ``stopped``."""
         if self.finished is not None:
             return self.finished
+        if self.error is not None:
+            return "error"
         if self.stopped:
             return "stopped"
         return "paused" if self.paused else "running"
@@ -1080,6 +1120,7 @@ class LiveMission:
                 "time": now,
                 "speed": self.speed,
                 "status": self.status,
+                "error": self.error,
                 "method": self.method,
                 "read_only": False,
                 "tasks_done": len(sim.done),
