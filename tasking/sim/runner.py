@@ -545,7 +545,7 @@ def prepare_mission(
         try:
             alloc = get_allocator(allocator or "greedy") if isinstance(allocator, str | None) else allocator
         except (KeyError, ValueError) as exc:
-            raise SimError("allocator", str(exc).strip("'\"")) from None
+            raise SimError("allocator", str(exc).strip("'\"").removeprefix("allocator: ")) from None
         p = 1
         method = alloc.name
     until = _check_time(until, "until")
