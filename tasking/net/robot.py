@@ -156,18 +156,18 @@ class SimRobotSource:
         found = [task_to_dict(t) for tid, t in sim.tasks.items() if tid not in self._known]
         busy = sim.busy_until(self.robot)
         return {
-            "time": sim.time,
-            "position": [r.position[0], r.position[1]],
+            "time": float(sim.time),
+            "position": [float(r.position[0]), float(r.position[1])],
             "phase": r.phase,
             "route": list(r.route),
-            "busy_until": busy if math.isfinite(busy) else None,
-            "done": dict(sim.done),
+            "busy_until": float(busy) if math.isfinite(busy) else None,
+            "done": {k: float(v) for k, v in sim.done.items()},
             "tasks": found,
-            "distance": m.travel_distance.get(self.robot, 0.0),
-            "moving_time": m.travel_time.get(self.robot, 0.0),
-            "battery": r.battery,
-            "stuck": r.stuck,
-            "lost": r.lost,
+            "distance": float(m.travel_distance.get(self.robot, 0.0)),
+            "moving_time": float(m.travel_time.get(self.robot, 0.0)),
+            "battery": float(r.battery),
+            "stuck": bool(r.stuck),
+            "lost": bool(r.lost),
             "configuration": r.configuration,
         }
 
