@@ -56,7 +56,7 @@ from tasking.sim.faults import Fault
 from tasking.sim.simulator import Simulator
 from tasking.sim.world import SimConfig, SimError, World
 
-__all__ = ["RobotAgent", "RobotSource", "SimRobotSource"]
+__all__ = ["RobotAgent", "RobotSource", "SimRobotSource", "StreamSource"]
 
 _log = logging.getLogger("tasking.net.robot")
 
@@ -170,6 +170,45 @@ class SimRobotSource:
             "lost": bool(r.lost),
             "configuration": r.configuration,
         }
+
+
+class StreamSource:
+    """A recorded event stream of one robot as a :class:`RobotSource` (no motion, no tasks).
+
+    ``advance(t)`` returns the recorded events up to ``t``; the position in
+    the state is the location of the last event that had one.  Useful to
+    replay a recording (e.g. ``tasking events import BAG``) through the
+    robot-side filtering, and as the smallest example of the interface.
+    """
+
+    def __init__(self, events: Sequence[Event], robot: str) -> None:
+        self.robot = robot
+        self._events = sorted((e for e in events if e.robot == robot), key=lambda e: e.time)
+        self._next = 0
+        self._time = 0.0
+        self._xy = [0.0, 0.0]
+
+    def advance(self, t: float) -> list[Event]:
+        out = []
+        while self._next < len(self._events) and self._events[self._next].time <= t:
+            ev = self._events[self._next]
+            if ev.location is not None:
+                self._xy = [float(ev.location[0]), float(ev.location[1])]
+            out.append(ev)
+            self._next += 1
+        self._time = max(self._time, t)
+        return out
+
+    def report(self) -> dict[str, Any]:
+        return {"time": self._time, "position": list(self._xy), "phase": "idle", "route": [], "done": {}}
+
+    def assign(self, route: Sequence[str], tasks: Sequence[Task]) -> None:
+        return None  # a recording cannot change course
+
+    @property
+    def finished(self) -> bool:
+        """Whether every recorded event was returned."""
+        return self._next >= len(self._events)
 
 
 class RobotAgent:
