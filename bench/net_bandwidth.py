@@ -122,15 +122,24 @@ def main(argv: list[str] | None = None) -> int:
             "-" if r["msgpack_bytes"] is None else f"{r['msgpack_bytes']:,}",
             f"{r['state_msgs']} / {r['state_bytes']:,}",
             f"{r['sol_msgs']} / {r['sol_bytes']:,}",
-            f"{(int(r['event_bytes']) + int(r['state_bytes']) + int(r['sol_bytes'])) / float(r['duration']):.0f}",
+            f"{sum(int(r[k]) for k in ('event_bytes', 'state_bytes', 'sol_bytes')) / r['duration']:.0f}",
         )
         for r in rows
     ]
-    cols = ("policy set", "events sent", "event bytes (JSON envelope)", "same as msgpack", "state msgs / bytes",
-            "signOfLife msgs / bytes", "all bytes/s")
+    cols = (
+        "policy set",
+        "events sent",
+        "event bytes (JSON envelope)",
+        "same as msgpack",
+        "state msgs / bytes",
+        "signOfLife msgs / bytes",
+        "all bytes/s",
+    )
     lines += ["", *md_table(cols, table), ""]
-    lines.append("In-process reference (bench/results/events_bandwidth.md, bare event JSON, one pipeline for all "
-                 "robots): all 248,019 bytes, critical 6,697.")
+    lines.append(
+        "In-process reference (bench/results/events_bandwidth.md, bare event JSON, one pipeline for all "
+        "robots): all 248,019 bytes, critical 6,697."
+    )
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "net_bandwidth.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print("\n".join(lines))

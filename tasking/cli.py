@@ -200,6 +200,9 @@ def _parser() -> _Parser:
     from tasking.console import cli as console_cli
 
     console_cli.add_parser(sub)
+    from tasking.net import cli as net_cli
+
+    net_cli.add_parsers(sub)
     return parser
 
 
@@ -464,6 +467,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from tasking.console import cli as console_cli
 
             return console_cli.run(args)
+        if args.command in ("robot", "supervise"):
+            from tasking.net import cli as net_cli
+
+            return net_cli.run_robot(args) if args.command == "robot" else net_cli.run_supervise(args)
         handler = {"solve": _cmd_solve, "anytime": _cmd_anytime, "stats": _cmd_stats, "mission": _cmd_mission}
         return handler[args.command](args)
     except _InputError as exc:

@@ -202,7 +202,8 @@ def run_supervise(args: argparse.Namespace) -> int:
             print(f"{sc.name}: {out['finished']} at {mission.time:.1f} s, {out['tasks_done']} tasks done")
             for r, info in out["network"]["robots"].items():
                 print(
-                    f"  {r}: {info['received']} events, {info['duplicates']} duplicates dropped, policies v{info['policies_version']}"
+                    f"  {r}: {info['received']} events, {info['duplicates']} duplicates dropped, "
+                    f"policies v{info['policies_version']}"
                 )
             print(f"  rejected messages: {out['network']['rejected']}")
         return 0

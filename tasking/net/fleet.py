@@ -65,20 +65,55 @@ class Fleet(Protocol):
     deleted: set[str]
 
     @property
-    def robot_ids(self) -> tuple[str, ...]: ...
-    def state(self) -> SimState: ...
+    def robot_ids(self) -> tuple[str, ...]:
+        """Robot ids in world order."""
+        ...
+
+    def state(self) -> SimState:
+        """Robots (position, phase, route) and open tasks now."""
+        ...
+
     def remaining_instance(
         self, *, relative: bool = True, exclude_lost: bool = False, **kwargs: Any
-    ) -> Instance: ...
-    def assign(self, robot_id: str, route: Sequence[str]) -> None: ...
-    def busy_until(self, robot_id: str) -> float: ...
-    def busy(self) -> bool: ...
-    def next_event_time(self) -> float: ...
-    def run_until(self, t: float) -> list[Event]: ...
-    def add_task(self, task: Task) -> None: ...
-    def modify_task(self, task_id: str, **values: Any) -> Task: ...
-    def delete_task(self, task_id: str) -> None: ...
-    def metrics(self) -> Metrics: ...
+    ) -> Instance:
+        """The planning instance of the open tasks from where the robots are."""
+        ...
+
+    def assign(self, robot_id: str, route: Sequence[str]) -> None:
+        """Give a robot its route."""
+        ...
+
+    def busy_until(self, robot_id: str) -> float:
+        """When a robot serving or waiting at a task is free."""
+        ...
+
+    def busy(self) -> bool:
+        """Whether a robot that is not lost has work."""
+        ...
+
+    def next_event_time(self) -> float:
+        """When to look again."""
+        ...
+
+    def run_until(self, t: float) -> list[Event]:
+        """Move to mission time ``t``; the new events."""
+        ...
+
+    def add_task(self, task: Task) -> None:
+        """A supervisor's AddTask."""
+        ...
+
+    def modify_task(self, task_id: str, **values: Any) -> Task:
+        """A supervisor's ModifyTask."""
+        ...
+
+    def delete_task(self, task_id: str) -> None:
+        """A supervisor's DeleteTask."""
+        ...
+
+    def metrics(self) -> Metrics:
+        """Mission figures so far."""
+        ...
 
 
 @dataclass
@@ -135,6 +170,7 @@ class RemoteFleet(_Simulator):
         return None
 
     def assign(self, robot_id: str, route: Sequence[str]) -> None:
+        """Record the route and send it to the robot as a ``plan`` message."""
         rob = self._robot(robot_id)
         if isinstance(route, str):
             raise SimError("route", "must be a sequence of task ids, not a string")
@@ -150,6 +186,7 @@ class RemoteFleet(_Simulator):
         self.link.send_plan(robot_id, tuple(route), [self.tasks[t] for t in route])
 
     def queue_event(self, ev: Event) -> None:
+        """An event received from a robot (taken in at the next ``run_until``)."""
         with self._lock:
             self._inbox.append(ev)
 
@@ -159,10 +196,12 @@ class RemoteFleet(_Simulator):
             self._resets.add(robot)
 
     def queue_state(self, robot: str, body: dict[str, Any], current_plan: bool) -> None:
+        """A robot's state message (taken in at the next ``run_until``)."""
         with self._lock:
             self._states[robot] = {**body, "_current": current_plan}
 
     def run_until(self, t: float) -> list[Event]:
+        """Take in the messages received so far and move the clock to ``t``; the new events."""
         if isinstance(t, bool) or not isinstance(t, int | float) or math.isnan(t):
             raise SimError("t", f"must be a number, got {t!r}")
         if t < self.time:
@@ -225,18 +264,22 @@ class RemoteFleet(_Simulator):
             rob.route = [t for t in rob.route if t not in self.done]
 
     def next_event_time(self) -> float:
+        """One ``tick`` from now: remote robots report when they report."""
         return self.time + self.tick
 
     def busy(self) -> bool:
+        """Whether a robot that still gives signs of life has work."""
         return any((r.route or r.phase != "idle") and self.link.alive(rid) for rid, r in self._robots.items())
 
     def busy_until(self, robot_id: str) -> float:
+        """When the robot said it finishes its current task."""
         rob = self._robot(robot_id)
         if rob.phase not in ("serving", "waiting") or not rob.route:
             return self.time
         return max(self.time, rob.wait_until)
 
     def metrics(self) -> Metrics:
+        """Figures from the robots' reports (victims and coverage are the robots' own business)."""
         return Metrics(
             time=self.time,
             mission_time=max(self.done.values(), default=0.0),
@@ -629,7 +672,7 @@ class LocalRobots:
 
 
 def local_robots(scenario: Any, bus: Any, *, key: str | None = None, rules: Any = None) -> LocalRobots:
-    """One :class:`~tasking.net.robot.RobotAgent` per robot of ``scenario`` on ``bus`` (the in-process transport)."""
+    """One :class:`~tasking.net.robot.RobotAgent` per robot of ``scenario`` on the in-process ``bus``."""
     from tasking.net.robot import RobotAgent, SimRobotSource
     from tasking.net.transport import InProcessTransport
 

@@ -9,6 +9,7 @@ numbering where it stopped (the supervisor then drops what it already has).
 
 from __future__ import annotations
 
+import contextlib
 import sqlite3
 import threading
 import uuid
@@ -96,8 +97,5 @@ class Outbox:
 
     def close(self) -> None:
         """Close the file (idempotent)."""
-        with self._lock:
-            try:
-                self._db.close()
-            except sqlite3.Error:
-                pass
+        with self._lock, contextlib.suppress(sqlite3.Error):
+            self._db.close()

@@ -122,11 +122,13 @@ class SimRobotSource:
         self._known = set(self.sim.tasks)
 
     def advance(self, t: float) -> list[Event]:
+        """Run to mission time ``t``; the events meanwhile."""
         if t <= self.sim.time:
             return []
         return list(self.sim.run_until(t))
 
     def assign(self, route: Sequence[str], tasks: Sequence[Task]) -> None:
+        """Record the route and send it to the robot as a ``plan`` message."""
         sim = self.sim
         for task in tasks:
             self._known.add(task.id)
@@ -146,7 +148,9 @@ class SimRobotSource:
         sim.assign(self.robot, [t for t in route if t in sim.tasks and t not in sim.done])
 
     def report(self) -> dict[str, Any]:
-        """``time``, ``position`` [x, y], ``phase``, ``route``, ``busy_until``, ``done`` {task: time},
+        """The state body.
+
+        ``time``, ``position`` [x, y], ``phase``, ``route``, ``busy_until``, ``done`` {task: time},
         ``tasks`` (definitions of tasks the robot found, e.g. victims), ``distance``, ``moving_time``,
         ``battery``, ``stuck``, ``lost``, ``configuration``.
         """
@@ -189,6 +193,7 @@ class StreamSource:
         self._xy = [0.0, 0.0]
 
     def advance(self, t: float) -> list[Event]:
+        """Run to mission time ``t``; the events meanwhile."""
         out = []
         while self._next < len(self._events) and self._events[self._next].time <= t:
             ev = self._events[self._next]
@@ -200,9 +205,11 @@ class StreamSource:
         return out
 
     def report(self) -> dict[str, Any]:
+        """The state body."""
         return {"time": self._time, "position": list(self._xy), "phase": "idle", "route": [], "done": {}}
 
     def assign(self, route: Sequence[str], tasks: Sequence[Task]) -> None:
+        """Record the route and send it to the robot as a ``plan`` message."""
         return None  # a recording cannot change course
 
     @property
@@ -353,7 +360,7 @@ class RobotAgent:
         self._last_resend = self.wall()
 
     def emit(self, event: Event) -> None:
-        """An event from outside the source (e.g. the robot's own diagnostics): through the operators and policies."""
+        """An event from outside the source (e.g. diagnostics): through the operators and policies."""
         if self._engine is None:
             self._engine = Engine(self.rules.operators, start=self.time, sink=self._sink)
         self._engine.push(replace(event, time=max(event.time, self._engine.clock)))
@@ -434,9 +441,9 @@ class RobotAgent:
             self._clock = (float(t), max(0.0, float(speed)), self.wall())
         elif env.kind == "ack":
             self._welcomed = True
-            if b.get("inc") == self.outbox.incarnation and isinstance(b.get("upto"), int):
-                if self.outbox.acknowledge(int(b["upto"])):
-                    self._last_resend = self.wall()  # progress: give the rest time to arrive
+            ours = b.get("inc") == self.outbox.incarnation and isinstance(b.get("upto"), int)
+            if ours and self.outbox.acknowledge(int(b["upto"])):
+                self._last_resend = self.wall()  # progress: give the rest time to arrive
         elif env.kind == "plan":
             self._welcomed = True
             seq = b.get("seq")

@@ -11,6 +11,7 @@ the robot's outbox and the acknowledgements make event delivery reliable.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
@@ -74,6 +75,7 @@ class InProcessBus:
         self.bytes = 0
 
     def publish(self, key: str, payload: bytes) -> None:
+        """Send ``payload`` on ``key`` (best effort)."""
         if not self.connected.is_set():
             return
         with self._lock:
@@ -84,6 +86,7 @@ class InProcessBus:
             cb(key, bytes(payload))
 
     def subscribe(self, key_expr: str, callback: Callback) -> Callable[[], None]:
+        """Deliver matching messages to ``callback(key, payload)``; returns an unsubscribe."""
         entry = (key_expr, callback)
         with self._lock:
             self._subs.append(entry)
@@ -105,15 +108,18 @@ class InProcessTransport:
         self._closed = False
 
     def publish(self, key: str, payload: bytes) -> None:
+        """Send ``payload`` on ``key`` (best effort)."""
         if not self._closed:
             self.bus.publish(key, payload)
 
     def subscribe(self, key_expr: str, callback: Callback) -> Callable[[], None]:
+        """Deliver matching messages to ``callback(key, payload)``; returns an unsubscribe."""
         unsub = self.bus.subscribe(key_expr, callback)
         self._unsubs.append(unsub)
         return unsub
 
     def close(self) -> None:
+        """Release the transport (idempotent)."""
         self._closed = True
         for u in self._unsubs:
             u()
@@ -182,17 +188,19 @@ class ZenohTransport:
         self._closed = False
 
     def publish(self, key: str, payload: bytes) -> None:
+        """Send ``payload`` on ``key`` (best effort)."""
         with self._lock:
             if self._closed:
                 return
             self._session.put(key, payload)
 
     def subscribe(self, key_expr: str, callback: Callback) -> Callable[[], None]:
+        """Deliver matching messages to ``callback(key, payload)``; returns an unsubscribe."""
+
         def handler(sample: Any) -> None:
-            try:
+            # a failing callback must not kill Zenoh's thread
+            with contextlib.suppress(Exception):
                 callback(str(sample.key_expr), sample.payload.to_bytes())
-            except Exception:  # noqa: S110  # a failing callback must not kill Zenoh's thread
-                pass
 
         sub = self._session.declare_subscriber(key_expr, handler)
         with self._lock:
@@ -207,6 +215,7 @@ class ZenohTransport:
         return unsubscribe
 
     def close(self) -> None:
+        """Release the transport (idempotent)."""
         with self._lock:
             if self._closed:
                 return
