@@ -116,15 +116,16 @@ def build_supervisor(args: argparse.Namespace, transport: Any, sc: Any) -> tuple
     policies = load_policies(args.policies) if getattr(args, "policies", None) is not None else None
     common: dict[str, Any] = dict(
         config=sc.config,
-        seed=sc.seed,
+        seed=sc.seed if getattr(args, "seed", None) is None else args.seed,
         until=sc.until if args.until is None else args.until,
+        t_veto=getattr(args, "t_veto", 10.0),
         name=sc.name,
         rules=rules,
         policies=policies,
         log_path=getattr(args, "log", None),
         lost_after=link.lost_after,
         fleet=link.fleet,
-        commands=sc.commands,
+        commands=() if getattr(args, "no_supervisor", False) else sc.commands,
         victim_queries=False,
     )
     spec = sc.planner
@@ -265,3 +266,41 @@ def run_robot(args: argparse.Namespace) -> int:
         flush=True,
     )
     return 0
+
+
+def console_mission(args: argparse.Namespace) -> tuple[Any, Any]:
+    """``tasking console --transport zenoh``: the mission on remote robots, and the link's closer.
+
+    Waits up to ``--wait`` wall seconds for every robot's hello (printing
+    whom it waits for) before the mission starts.
+    """
+    from tasking.sim import load_scenario
+
+    if args.transport != "zenoh":
+        raise NetError("--listen", "applies to --transport zenoh")
+    if args.listen is None:
+        raise NetError("--listen", "is required with --transport zenoh (e.g. tcp/127.0.0.1:7447)")
+    if args.horizon is None and (args.backend or args.formulation):
+        raise NetError("--backend", "needs --horizon")
+    sc = load_scenario(args.scenario)
+    transport = _transport(args)
+    try:
+        mission, link = build_supervisor(args, transport, sc)
+    except BaseException:
+        transport.close()
+        raise
+    link.start()
+    robots = ", ".join(link.robots)
+    print(f"tasking console: waiting for robots {robots} on {args.listen}", flush=True)
+    if not link.wait_for_robots(args.wait):
+        missing = [r for r, ln in link.robots.items() if ln.session is None]
+        link.close()
+        mission.close()
+        transport.close()
+        raise NetError("--wait", f"no hello from robot(s) {', '.join(missing)} within {args.wait:g} s")
+
+    def close() -> None:
+        link.close()
+        transport.close()
+
+    return mission, close
