@@ -92,7 +92,7 @@ IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
 
 
-class RequirementFormError(NotImplementedError):
+class RequirementFormError(ValueError):
     """A requirement has no translation for a model kind (the message names it)."""
 
 
