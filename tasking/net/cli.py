@@ -126,7 +126,6 @@ def build_supervisor(args: argparse.Namespace, transport: Any, sc: Any) -> tuple
         lost_after=link.lost_after,
         fleet=link.fleet,
         commands=() if getattr(args, "no_supervisor", False) else sc.commands,
-        victim_queries=False,
     )
     spec = sc.planner
     if args.horizon is not None or (args.allocator is None and spec.horizon is not None):
@@ -142,7 +141,6 @@ def build_supervisor(args: argparse.Namespace, transport: Any, sc: Any) -> tuple
             planner=planner,
             horizon=args.horizon or spec.horizon,
             sync=spec.sync,
-            incumbent_queries=False,
             **common,
         )
     else:

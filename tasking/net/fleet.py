@@ -29,6 +29,7 @@ import logging
 import math
 import threading
 import time as _time
+import uuid
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
@@ -359,6 +360,7 @@ class SupervisorLink:
         self._stop = threading.Event()
         self.bytes_in = 0
         self.messages_in = 0
+        self.session = uuid.uuid4().hex[:12]  # robots say hello again to a new supervisor
 
     @property
     def lost_after(self) -> float:
@@ -566,7 +568,7 @@ class SupervisorLink:
     def tick(self) -> None:
         """Broadcast the clock; resend plans and policies not yet acknowledged."""
         t, speed = self.clock()
-        env = Envelope(self.mission, "", "clock", 0, {"time": t, "speed": speed}, "", _time.time())
+        env = Envelope(self.mission, "", "clock", 0, {"time": t, "speed": speed}, self.session, _time.time())
         key = clock_key(self.mission)
         self.transport.publish(key, encode(env, key, None))
         now = self.wall()

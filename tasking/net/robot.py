@@ -297,6 +297,7 @@ class RobotAgent:
         self.time = 0.0
         self.plan_seq = 0
         self._welcomed = False
+        self._supervisor: str | None = None
         self._last_hello = -math.inf
         self._last_state = -math.inf
         self._last_resend = -math.inf
@@ -439,6 +440,10 @@ class RobotAgent:
                 raise NetError("clock", "needs finite time and speed")
             assert isinstance(t, int | float) and isinstance(speed, int | float)
             self._clock = (float(t), max(0.0, float(speed)), self.wall())
+            if env.inc != self._supervisor:
+                self._supervisor = env.inc  # a (new) supervisor: announce ourselves to it
+                self._welcomed = False
+                self._last_hello = -math.inf
         elif env.kind == "ack":
             self._welcomed = True
             ours = b.get("inc") == self.outbox.incarnation and isinstance(b.get("upto"), int)
