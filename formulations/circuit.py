@@ -89,9 +89,13 @@ Constraints (row blocks, in order)
 - ``(T1)`` ``arc(c -> b) => A[b] = tbar[c] + E`` (``t_now + E`` from the
   start); ``(T0)`` ``~v[b] => A[b] = t_min[b]`` (for a lateness task: when
   also ``~r[b]``);
-  ``(T2)`` :math:`\bar t_b = \max(A_b, t_{\min,b})`: completion waits for
-  ``t_min``; ``(W)`` ``v[b] => w[b] = tbar[b] - A[b]`` (the whole wait is
-  idle), ``~v[b] => w[b] = 0``.
+  ``(PT)`` for each precedence ``a -> b`` with lag ``L``: a release ``P``
+  with ``v[a] & v[b] => P = tbar[a] + L``, ``~v[a] => P = 0``,
+  ``~v[b] => P = 0``;
+  ``(T2)`` :math:`\bar t_b = \max(A_b, t_{\min,b}, P \ldots)`: completion waits for
+  ``t_min`` and for the tasks that must precede it;
+  ``(W)`` ``v[b] => w[b] = tbar[b] - A[b]`` (the whole wait is idle),
+  ``~v[b] => w[b] = 0``.
 - ``(H)`` (label ``(5.28)``) ``v[b] => tbar[b] <= t_max[b]`` for hard deadlines.
 - lateness (finite ``t_max`` and :math:`\alpha_2 > 0`):
   ``(E1)`` for every end configuration ``c`` of robot ``i`` (the empty loop,

@@ -65,6 +65,13 @@ and :math:`T_{hi} = T_{ub} + \eta_{\max}` also bounds the estimates below.
 (H)  hard deadline :math:`\bar t_b \le t_{\max,b} + (T_{hi} - t_{\max,b})(1 - v_b)`,
      thesis (5.28).
 
+Precedences (``PrecedeReq``, rows (P1)-(P2) of :mod:`formulations.requirements`)
+couple completion times across schedules: the robot doing the later task
+waits, and since its completion is only bounded below the wait shows in
+(W), which is then built for every task whenever :math:`\alpha_1 > 0`; the
+bounds :math:`T_{ub}, T_{hi}` grow to cover chains of waits
+(:func:`time_bounds`).
+
 Unscheduled tasks (defect (d): replaces (5.18)-(5.24))
 -------------------------------------------------------
 For a task ``b`` with finite ``t_max`` that is left out, :math:`\bar t_b`
