@@ -552,8 +552,9 @@ class PrecedeReq(Requirement):
         return ((self.before, self.after, float(self.lag)),)
 
     def touched(self, m: int) -> NDArray[np.bool_]:
+        # appending `after` may break (P1); appending `before` late may delay `after`
         out = np.zeros(m, dtype=bool)
-        out[self.after] = True
+        out[[self.before, self.after]] = True
         return out
 
     def symmetric(self, n: int) -> bool:
