@@ -552,9 +552,10 @@ class PrecedeReq(Requirement):
         return ((self.before, self.after, float(self.lag)),)
 
     def touched(self, m: int) -> NDArray[np.bool_]:
-        # appending `after` may break (P1); appending `before` late may delay `after`
+        # appending `after` may break (P1).  `before` stays dominant: in a plan without it `after`
+        # is unscheduled (P1), so appending `before` delays no one
         out = np.zeros(m, dtype=bool)
-        out[[self.before, self.after]] = True
+        out[self.after] = True
         return out
 
     def symmetric(self, n: int) -> bool:
