@@ -275,3 +275,88 @@ def test_operator_errors_name_the_operator_and_field(make, message):
         make()
     assert str(exc.value).startswith(message), str(exc.value)
     assert exc.value.leaf and exc.value.field.endswith(exc.value.leaf)
+
+
+# --------------------------------------------------------------------------- second mutmut round
+
+
+def values_run(op: Any, values: list[Any]) -> list[Event]:
+    return run(op, [Event("s.v", float(t), "r1", params={"value": v}) for t, v in enumerate(values)])
+
+
+def test_change_reference_follows_small_moves_against_the_direction():
+    # increase: a small rise (0 -> 0.5) is not a new low, the next rise is measured from 0
+    up = Change(output="s.changed", input="s.v", delta=2.0, direction="increase")
+    assert [(e.time, e.params["reference"]) for e in values_run(up, [0.0, 0.5, 2.2])] == [(2.0, 0.0)]
+    # decrease: a small rise (0 -> 0.5) is the new high, the next fall is measured from it
+    down = Change(output="s.changed", input="s.v", delta=2.0, direction="decrease")
+    assert [(e.time, e.params["reference"]) for e in values_run(down, [0.0, 0.5, -1.6])] == [(2.0, 0.5)]
+    assert values_run(down, [5.0, 3.0]) == []  # a fall of exactly delta is not more than delta
+    small = Change(output="s.changed", input="s.v", delta=0.5)
+    assert [e.params["direction"] for e in values_run(small, [0.0, 0.8, 0.0])] == ["increased", "decreased"]
+
+
+def test_change_threshold_reference_on_the_threshold_counts_as_below():
+    op = Change(output="s.crossed", input="s.v", threshold=4.0, reference=4.0)
+    assert [e.time for e in values_run(op, [5.0])] == [0.0]
+
+
+def test_change_events_keep_the_location_and_normalise_their_fields():
+    ev = Event("s.v", 0.0, "r1", params={"value": 5.0}, location=(1.0, 2.0))
+    op = Change(output="s.crossed", input="s.v", threshold=4, reference=1)
+    out = run(op, [ev])
+    assert out[0].location == (1.0, 2.0) and out[0].sub_events == (ev,)
+    assert isinstance(op.threshold, float) and isinstance(op.reference, float)
+    vec = Change(output="r.moved", input="r.pose", value="location", delta=1, reference=[0, 0])
+    assert vec.reference == (0.0, 0.0) and isinstance(vec.delta, float)
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ([1.0, [1.0, 2.0]], "value (1.0, 2.0) and reference 1.0 do not have the same dimension"),
+        ([[1.0, 2.0], 1.0], "value 1.0 and reference (1.0, 2.0) do not have the same dimension"),
+        ([["a", "b"]], "event s.v at 0 has no numeric parameter 'value'"),
+        ([[True, False]], "event s.v at 0 has no numeric parameter 'value'"),
+    ],
+)
+def test_change_mixed_or_non_numeric_values_are_event_errors(values, message):
+    op = Change(output="s.changed", input="s.v", delta=1.0)
+    with pytest.raises(EventError) as exc:
+        values_run(op, values)
+    assert str(exc.value).startswith("change 's.changed'.value: event s.v at ")
+    assert str(exc.value).endswith(message)
+
+
+def test_filter_without_compute_keeps_or_drops_the_parameters():
+    events = [Event("m.x", 0.0, "r1", params={"v": 4}, location=(1.0, 1.0))]
+    kept = run(Filter(output="m.f", events=("m.x",)), events)
+    dropped = run(Filter(output="m.f", events=("m.x",), keep_params=False), events)
+    assert dict(kept[0].params) == {"v": 4} and dict(dropped[0].params) == {}
+    assert kept[0].location == (1.0, 1.0) and kept[0].sub_events == (events[0],)
+
+
+def test_filter_evaluation_errors_name_the_operator_field():
+    with pytest.raises(EventError) as exc:
+        run(Filter(output="m.f", events=("m.x",), condition="v > 2"), [Event("m.x", 0.0, "r1")])
+    assert str(exc.value) == "filter 'm.f'.condition: 'v > 2': the event has no parameter 'v'"
+    with pytest.raises(EventError) as exc:
+        run(
+            Filter(output="m.f", events=("m.x",), compute={"w": "v * 1e308 * 10"}),
+            [Event("m.x", 0.0, "r1", params={"v": 10})],
+        )
+    assert str(exc.value) == "filter 'm.f'.compute.w: must be finite, got inf"
+    with pytest.raises(EventError) as exc:
+        Filter(output="m.f", events=3)
+    assert str(exc.value) == "filter 'm.f'.events: must be an event type or a list of them, got 3"
+
+
+def test_filter_to_dict_writes_the_expression_sources():
+    f = Filter(output="m.big", events=("m.x",), compute={"w": "v * 2"}, condition="v > 2")
+    assert f.to_dict() == {
+        "op": "filter",
+        "output": "m.big",
+        "events": ["m.x"],
+        "condition": "v > 2",
+        "compute": {"w": "v * 2"},
+    }

@@ -274,3 +274,14 @@ def test_ask_mode_keeps_the_answer_and_passes_the_criticality():
     with pytest.raises(EventError) as exc:
         conflicted(mode="ask", resolver=_Answering("Q")).evaluate("x.e")
     assert str(exc.value).startswith("answer: must be S+, S- or D")
+
+
+def test_policy_set_normalises_and_defaults(tmp_path):
+    from tasking.events import PolicyStore
+
+    ps = PolicySet(policies=[TagPolicy("a", SP)])  # type: ignore[arg-type]
+    assert ps.policies == (TagPolicy("a", SP),) and isinstance(ps.policies, tuple)
+    assert PolicySet.from_dict({}).mission == "mission"
+    store = PolicyStore(tmp_path / "deep" / "store")  # parents are created
+    store.save(PolicySet(mission="Xray"))  # any name without a path separator or leading dot
+    assert store.missions() == ("Xray",)
