@@ -181,15 +181,15 @@ def test_a_killed_robot_goes_missing_its_work_moves_and_it_comes_back(robots: Ro
 
 def test_a_cut_link_loses_nothing_and_counts_nothing_twice(robots: Robots, tmp_path: Path) -> None:
     port, proxied = free_port(), free_port()
-    sup = Supervisor(port, speed=5.0)
+    sup = Supervisor(port, speed=6.0)
     proxy = Proxy(proxied, port)
     proxy.start()
     try:
         _start(sup, robots, proxied)
         m = sup.mission
         assert wait_for(lambda: m.time > 5.0, 30)
-        proxy.stop()  # the link is down for 2 s wall = 10 mission s (< the lost threshold)
-        time.sleep(2.0)
+        proxy.stop()  # the link is down for 1 s wall, plus Zenoh's reconnection (about 2 s)
+        time.sleep(1.0)
         proxy.start()
         assert wait_for(lambda: m.finished is not None, 90)
         assert m.finished == "complete"

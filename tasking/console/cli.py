@@ -64,6 +64,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--token", default=None, help="access token (generated when binding off the loopback)")
     p.add_argument("--log", type=Path, default=None, metavar="PATH.sqlite", help="mission log file (new)")
     p.add_argument("--t-veto", type=_nonneg, default=10.0, metavar="S", help="AV veto time (mission s)")
+    from tasking.net.cli import add_transport_args
+
+    add_transport_args(p, default="inprocess")  # --transport zenoh --listen tcp/HOST:PORT: remote robots
     return p
 
 
@@ -151,6 +154,8 @@ def _check_args(args: argparse.Namespace) -> None:
         ]
         if given:
             raise SimError(given[0], "does not apply to a replay")
+        if args.transport != "inprocess" or args.listen is not None:
+            raise SimError("--transport", "does not apply to a replay")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -175,11 +180,16 @@ def run(args: argparse.Namespace) -> int:
         ) from None
     driver = None
     mission: Any = None
+    net_close: Callable[[], None] | None = None
     try:
         if args.replay is not None:
             from tasking.sim.live import MissionReplay
 
             mission = MissionReplay(args.replay)
+        elif args.transport != "inprocess" or args.listen is not None:
+            from tasking.net.cli import console_mission
+
+            mission, net_close = console_mission(args)
         else:
             mission = _mission(args)
         if args.replay is None:
@@ -220,6 +230,8 @@ def run(args: argparse.Namespace) -> int:
             driver.stop(timeout=0)  # ask only: a running solve is interrupted by close()
         if mission is not None:
             mission.close()
+        if net_close is not None:
+            net_close()
         if driver is not None:
             driver.stop()
         sock.close()

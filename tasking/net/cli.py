@@ -247,7 +247,9 @@ def run_robot(args: argparse.Namespace) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     if args.duration is not None:
-        threading.Timer(args.duration, stop.set).start()
+        timer = threading.Timer(args.duration, stop.set)
+        timer.daemon = True
+        timer.start()
     print(f"tasking robot: {args.robot} of {sc.name} connecting to {args.connect}", flush=True)
     t0 = _time.monotonic()
     try:

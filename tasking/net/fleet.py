@@ -269,8 +269,15 @@ class RemoteFleet(_Simulator):
         return self.time + self.tick
 
     def busy(self) -> bool:
-        """Whether a robot that still gives signs of life has work."""
-        return any((r.route or r.phase != "idle") and self.link.alive(rid) for rid, r in self._robots.items())
+        """Whether a robot holds undone work, or one that gives signs of life is not idle.
+
+        A silent robot's last route counts until its tasks are done (by
+        others): it may come back, so the mission waits rather than stalls.
+        """
+        return any(
+            any(t not in self.done for t in r.route) or (r.phase != "idle" and self.link.alive(rid))
+            for rid, r in self._robots.items()
+        )
 
     def busy_until(self, robot_id: str) -> float:
         """When the robot said it finishes its current task."""

@@ -83,6 +83,7 @@ from tasking.sim.live_json import arena_json, decision_json, event_json, query_j
 from tasking.sim.mission_log import MissionLog
 from tasking.sim.mission_replay import MissionReplay, events_from_log
 from tasking.sim.runner import SimResult, _Mission, prepare_mission
+from tasking.sim.simulator import Simulator
 from tasking.sim.supervisors import Supervisor
 from tasking.sim.world import SimConfig, SimError, World
 
@@ -175,6 +176,12 @@ class LiveMission:
         Mission seconds between recorded replay snapshots (> 0).
     query_seed : int
         Seed of the query manager's generator (AR mode).
+    fleet : Simulator, optional
+        Robots elsewhere (:class:`tasking.net.fleet.RemoteFleet`) instead of the simulator built
+        from ``world``: the robots run the RULES operators and the policies themselves, so every
+        event received counts as sent; the supervisor runs the fleet's ``supervisor_operators``
+        (its sign-of-life watchdog) and the policies' ``robots`` map shows the version each robot
+        acknowledged (``fleet.policy_versions()``).
 
     Raises
     ------
@@ -208,6 +215,7 @@ class LiveMission:
         incumbent_queries: bool = True,
         snapshot_every: float = 1.0,
         query_seed: int = 0,
+        fleet: Simulator | None = None,
     ) -> None:
         if not isinstance(name, str) or not name.strip():
             raise SimError("name", f"must be a non-empty string, got {name!r}")
@@ -254,6 +262,7 @@ class LiveMission:
             lost_after=lost_after,
             clock=clock,
             plan_callback=self._incumbent_supervisor if planner is not None else None,
+            fleet=fleet,
         )
         self._ms = ms
         self.sim = ms.sim
@@ -269,7 +278,9 @@ class LiveMission:
         self._resolver.attach(cast(PolicyManager, _DeferredResolve(self)))
         self.policies = PolicyManager.from_set(pset, self.tags, resolver=self._resolver)
         self.policies_version = 1
-        self._engine = Engine(self.rules.operators, start=0.0, sink=self._sink)
+        self._robot_side = fleet is not None  # the robots filtered their events already
+        operators = self.rules.operators if fleet is None else getattr(fleet, "supervisor_operators", ())
+        self._engine = Engine(operators, start=0.0, sink=self._sink)
         self._batch: list[tuple[Event, bool]] = []
         self.log = MissionLog(log_path)
         try:
@@ -366,6 +377,7 @@ class LiveMission:
     def _sink(self, ev: Event) -> None:
         """Engine output: tagged, decided by the policies, queued for the log."""
         send, tags, _key = self.policies.decide(ev)
+        send = send or self._robot_side
         tagged = ev if tags == ev.tags else ev.with_tags(tags)
         self._batch.append((tagged, send))
         self._observe(tagged)
@@ -753,9 +765,15 @@ class LiveMission:
                     "mode": self.policies.mode.value,
                     "policies": [{"tag": p.tag, "policy": p.policy.value} for p in self.policies.policies],
                     "table": table,
-                    "robots": dict.fromkeys(self.sim.robot_ids, self.policies_version),
+                    "robots": self._robot_policy_versions(),
                 }
             )
+
+    def _robot_policy_versions(self) -> dict[str, int | None]:
+        versions = getattr(self.sim, "policy_versions", None)
+        if callable(versions):
+            return dict(versions())
+        return dict.fromkeys(self.sim.robot_ids, self.policies_version)
 
     def _event_types(self) -> list[str]:
         return sorted({ev.type for ev in self.sim.events} | {"victim.found", "task.done", "signOfLife"})

@@ -522,10 +522,13 @@ def prepare_mission(
     lost_after: float | None = None,
     clock: Callable[[], float] = _time.perf_counter,
     plan_callback: Callable[[Instance], PlanCallback | None] | None = None,
+    fleet: Simulator | None = None,
 ) -> tuple[_Mission, str, float]:
     """Validate :func:`run_sim`'s arguments; the mission, its method name and the checked ``until``.
 
     Shared by :func:`run_sim` and :class:`tasking.sim.live.LiveMission` (not public API).
+    ``fleet`` replaces the simulator built from ``world`` (remote robots:
+    :class:`tasking.net.fleet.RemoteFleet`; no ``faults`` then).
     """
     if allocator is not None and planner is not None:
         raise SimError("allocator", "give an allocator or a planner, not both")
@@ -550,7 +553,9 @@ def prepare_mission(
         method = alloc.name
     until = _check_time(until, "until")
     cfg = config if config is not None else SimConfig()
-    sim = Simulator(world, faults, config=cfg, seed=seed)
+    if fleet is not None and list(faults):
+        raise SimError("faults", "are injected into simulated robots, not into a remote fleet")
+    sim = fleet if fleet is not None else Simulator(world, faults, config=cfg, seed=seed)
     silence = 2.5 * cfg.sign_of_life_period if lost_after is None else _check_time(lost_after, "lost_after")
     ms = _Mission(
         sim,
