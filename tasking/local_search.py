@@ -59,7 +59,10 @@ soft constraint) is scored on the whole plan: the plan is evaluated exactly
 with the precedences' waits, each breach of a hard constraint's ``check``
 costs like a missing mandatory task (so the search leaves such plans, and
 a final plan with one is refused), and a soft constraint adds ``penalty``
-times its ``violation``.  The returned plan meets every hard constraint
+times its ``violation``.  After every recreate, tasks that break a hard
+precedence (``after`` without ``before``) or a hard same-robot set (off the
+robot holding most of it) are dropped again, so insertion, which prices
+routes one at a time, cannot flood the search with broken plans.  The returned plan meets every hard constraint
 and lists the soft ones it violates in ``Plan.violated``.
 """
 
@@ -205,7 +208,7 @@ class _Problem:
 
     def _constraint_forms(self, instance: Instance, directives: Any, K0: FloatArray) -> None:
         """Sort the constraint objects into route-level rules and whole-plan checks (module docstring)."""
-        from tasking.constraints import DifferentRobots, Precede, RouteLimit
+        from tasking.constraints import DifferentRobots, Precede, RouteLimit, SameRobot
 
         self.instance = instance
         self.cons = tuple(directives.constraints)
@@ -215,6 +218,7 @@ class _Problem:
         self.cost_limits: dict[int, float] = {}
         self.time_limits: dict[int, float] = {}
         self.orders: list[tuple[int, int]] = []  # hard precedences: on one route, before comes first
+        self.same: list[list[int]] = []  # hard same-robot sets
         self.plan_hard: list[Any] = []
         self.plan_soft: list[Any] = []
         self.route_objs: list[Any] = []
@@ -235,10 +239,45 @@ class _Problem:
             else:
                 if isinstance(c, Precede):
                     self.orders.append((instance.task_index(c.before), instance.task_index(c.after)))
+                elif isinstance(c, SameRobot):
+                    self.same.append(
+                        [instance.task_index(t) for t in c.tasks if t in instance._index["tasks"]]
+                    )
                 elif "route" in c.forms():
                     self.route_objs.append(c)  # a user's route-level form prunes routes early
                 self.plan_hard.append(c)
         self.whole = bool(self.prec or self.plan_hard or self.plan_soft)
+
+    def enforce(self, routes: list[_Route]) -> list[_Route]:
+        """Drop tasks that break a hard precedence or same-robot set, so insertion's blind spots heal.
+
+        An ``after`` whose ``before`` is unscheduled leaves (repeatedly, along chains); a task of a
+        same-robot set off the robot holding most of the set leaves.  Removing tasks never breaks
+        another of these rules; a missing mandatory task is counted by :meth:`total` as usual.
+        """
+        if not (self.orders or self.same):
+            return routes
+        out = list(routes)
+        for _ in range(self.m + 1):
+            where = {j: i for i, r in enumerate(out) for j in r.tasks}
+            drop: dict[int, set[int]] = {}
+            for a, b in self.orders:
+                if b in where and a not in where:
+                    drop.setdefault(where[b], set()).add(b)
+            for tasks in self.same:
+                on = [where[j] for j in tasks if j in where]
+                if len(set(on)) > 1:
+                    keep = max(set(on), key=lambda i: (on.count(i), -i))
+                    for j in tasks:
+                        if j in where and where[j] != keep:
+                            drop.setdefault(where[j], set()).add(j)
+            if not drop:
+                return out
+            for i, gone in drop.items():
+                rest = [j for j in out[i].tasks if j not in gone]
+                r = self.route(i, rest)
+                out[i] = r if r is not None else _feasible_prefix(self, i, rest)
+        return out
 
     def _rules_ok(self, i: int, tasks: Sequence[int], end: float) -> bool:
         """The route-level forms of the hard constraint objects."""
@@ -899,7 +938,7 @@ def anytime_plan(
         init.append(r)
     start_obj, start_missing = pb.total(init)
     free = np.flatnonzero(~pb.scheduled(init)).astype(np.int64)
-    built = pb.repair(init, free, rng, regret=True, noise=0.0)
+    built = pb.enforce(pb.repair(init, free, rng, regret=True, noise=0.0))
     cur = built if pb.total(built)[0] <= start_obj else init
     cur_obj, cur_missing = pb.total(cur)
     best, best_obj, best_missing = cur, cur_obj, cur_missing
@@ -932,6 +971,7 @@ def anytime_plan(
         regret = bool(rng.random() < 0.5)
         slack = float(rng.exponential(arc)) if rng.random() < _TUNE["slack"] else 0.0
         new = pb.repair(ruined, cand, rng, regret=regret, noise=float(rng.choice(_NOISE)), slack=slack)
+        new = pb.enforce(new)
         if slack:
             new = [r if r is cur[i] else pb.drop_unprofitable(i, r) for i, r in enumerate(new)]
         if _TUNE["polish"]:
