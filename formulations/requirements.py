@@ -47,6 +47,7 @@ Kinds beyond the thesis (labels ``(P1)`` ...):
   every robot; violation :math:`\sum_i \max(0, \text{count}_i - 1)`.
 - route limit on robots ``R'``: (R1) :math:`\sum_{moves} c_{i a b} z_{iab} \le C`
   (travel measured with the requirement's own cost matrix);
+  hard: (R3) :math:`\bar t_j \le T + (T_{hi} - T)(1 - x_{ij})`; with slack:
   (R2) :math:`e_i \ge \bar t_j - T_{hi} (1 - x_{ij})` (defines the route end
   ``e_i``) and (R3) :math:`e_i \le T`; violations in cost and time units.
 - :class:`LinearReq`: any linear rows over visits, moves, scheduled tasks
@@ -681,7 +682,6 @@ class RouteLimitReq(Requirement):
         if self.max_time is not None:
             m = full.m
             t_hi = full.time_bound()
-            end = mb.add_cols("end", (R,), ("i",), lb=-np.inf, ub=np.inf)
             rr = np.repeat(np.arange(R, dtype=np.int64), m)
             jj = np.tile(np.arange(m, dtype=np.int64), R)
             q, cols = full.visit(robots[rr], jj, None)
@@ -692,6 +692,18 @@ class RouteLimitReq(Requirement):
                 )
             tcols = np.array([t for t in tb if t is not None], dtype=np.int64)
             rows = np.arange(rr.size, dtype=np.int64)
+            if self.slack is None:  # hard: tbar_j <= T + (T_hi - T)(1 - x_ij), tighter than through e_i
+                big = max(t_hi - float(self.max_time), 0.0)
+                mb.add_rows(
+                    "(R3)",
+                    (rr.size,),
+                    ("i_j",),
+                    [(rows, tcols[jj] if m else rows, 1.0), (q, cols, big)],
+                    hi=float(self.max_time) + big,
+                    label=self.label,
+                )
+                return
+            end = mb.add_cols("end", (R,), ("i",), lb=-np.inf, ub=np.inf)
             # e_i - tbar_j - T_hi x_ij >= -T_hi
             mb.add_rows(
                 "(R2)",

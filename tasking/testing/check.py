@@ -91,9 +91,9 @@ def _problems(method: str, instance: Instance, commands: Sequence[Command], tol:
         value = plan.objective + ref.penalty(plan.routes)
         if method in EXACT_METHODS and abs(value - ref.value) > tol * max(1.0, abs(ref.value)):
             got = dict(plan.routes)
-            out.append(f"{method}: value {value:g}, the reference {ref.value:g} ({ref.routes} vs {got})")
+            out.append(f"{method}: value {value:.9g}, the reference {ref.value:.9g} ({ref.routes} vs {got})")
         if value < ref.value - tol * max(1.0, abs(ref.value)):
-            out.append(f"{method}: value {value:g} beats the exact reference {ref.value:g}")
+            out.append(f"{method}: value {value:.9g} beats the exact reference {ref.value:.9g}")
     return out
 
 
