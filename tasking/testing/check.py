@@ -89,10 +89,11 @@ def _problems(method: str, instance: Instance, commands: Sequence[Command], tol:
     out.extend(f"{method}: {p}" for p in problems)
     if ref.feasible and not problems:
         value = plan.objective + ref.penalty(plan.routes)
-        if method in EXACT_METHODS and abs(value - ref.value) > tol * max(1.0, abs(ref.value)):
+        slack = tol * max(1.0, abs(ref.value)) + 1e-5  # the validator's tolerance for solver objectives
+        if method in EXACT_METHODS and abs(value - ref.value) > slack:
             got = dict(plan.routes)
             out.append(f"{method}: value {value:.9g}, the reference {ref.value:.9g} ({ref.routes} vs {got})")
-        if value < ref.value - tol * max(1.0, abs(ref.value)):
+        if value < ref.value - slack:
             out.append(f"{method}: value {value:.9g} beats the exact reference {ref.value:.9g}")
     return out
 
@@ -122,7 +123,8 @@ def check_constraint(
     max_examples : int
         Examples hypothesis tries (derandomized).
     tol : float
-        Relative tolerance of value comparisons.
+        Relative tolerance of value comparisons (plus ``1e-5`` absolute, as
+        :func:`tasking.plan.validate` allows solver objectives).
 
     Raises
     ------
