@@ -254,6 +254,10 @@ def test_filter_condition_compute_and_keep_params():
         ),
         (lambda: Change(output="o.x", input="", delta=1), "change 'o.x'.input: must be a dotted name"),
         (
+            lambda: Change(output="o.x", input="a.b", threshold=1, reference=[]),
+            "change 'o.x'.reference: must be a number or a non-empty list of numbers",
+        ),
+        (
             lambda: Filter(output="o.x", events=["a.b"], compute=3),
             "filter 'o.x'.compute: must be an object {name: expression}",
         ),

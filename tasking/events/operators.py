@@ -291,6 +291,8 @@ class Change(OperatorSpec):
         ref = self.reference
         if ref is not None:
             if isinstance(ref, Seq) and not isinstance(ref, str):
+                if len(ref) == 0:
+                    raise EventError("reference", "must be a number or a non-empty list of numbers")
                 self._set("reference", tuple(check_number(x, f"reference[{i}]") for i, x in enumerate(ref)))
             else:
                 self._set("reference", check_number(ref, "reference"))
