@@ -62,8 +62,9 @@ a final plan with one is refused), and a soft constraint adds ``penalty``
 times its ``violation``.  After every recreate, tasks that break a hard
 precedence (``after`` without ``before``) or a hard same-robot set (off the
 robot holding most of it) are dropped again, so insertion, which prices
-routes one at a time, cannot flood the search with broken plans.  The returned plan meets every hard constraint
-and lists the soft ones it violates in ``Plan.violated``.
+routes one at a time, cannot flood the search with broken plans.  The
+returned plan meets every hard constraint and lists the soft ones it
+violates in ``Plan.violated``.
 """
 
 from __future__ import annotations
