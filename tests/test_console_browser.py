@@ -55,15 +55,13 @@ WAIT = 30_000  # ms, the bound of every browser wait
 def _scenario(tmp: Path) -> Path:
     """robocup2009.json with a hidden victim at task 3 (absolute paths: the file moves).
 
-    Executed asynchronously (``sync: false``, as Table 7.3's async rows): a command
-    re-plans at once. With ``sync: true`` the runner re-plans only when every robot
-    has finished its plan, so a forbid stays pending while the robot works on.
+    Planned as shipped (whole plans, ``sync: true``): a supervisor's command re-plans at once
+    all the same, so the forbid takes effect before the robot reaches the task.
     """
     data = json.loads(SCENARIO.read_text())
     for key in ("arena", "tasks"):
         data[key] = str((SCENARIO.parent / data[key]).resolve())
     data["victims"] = [{"task": "3"}]
-    data["planner"] = {**data["planner"], "sync": False}
     path = tmp / "robocup2009_victim.json"
     path.write_text(json.dumps(data))
     return path

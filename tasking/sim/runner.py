@@ -17,7 +17,8 @@ life (counted lost after ``lost_after`` seconds of silence — the runner
 knows only what the events say), and whenever a supervisor issues a
 command.  With ``sync=True`` the time-extended planner re-plans only when
 every robot has finished its schedule, which is how thesis 7.4.2 executes
-whole plans.
+whole plans, or at once when a supervisor issues a command during the
+mission (commands in force from the start only shape the first plan).
 
 Supervisors (:mod:`tasking.sim.supervisors`) are polled after every
 advance; mission edits (AddTask, ModifyTask, DeleteTask) change the
@@ -452,7 +453,11 @@ class _Mission:
         self.idle_key = (idle, unplanned)
         if self.sync:
             all_idle = all(not r.route and r.phase == "idle" for r in st.robots if r.id not in self.lost)
-            if self.trigger is None and all_idle and triggers:
+            if self.trigger is None and "command" in triggers:
+                # a supervisor's command is not held back until the whole plan is done: a forbid on a
+                # planned task must take effect before the robot does it
+                self.trigger = "command"
+            elif self.trigger is None and all_idle and triggers:
                 self.trigger = "all idle"
         elif triggers and self.trigger is None:
             self.trigger = sorted(triggers)[0]
