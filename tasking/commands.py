@@ -417,6 +417,10 @@ def command_from_dict(data: Any, where: str = "command") -> Command:
     kind = data.get("kind")
     from tasking.constraints.kinds import KINDS as CONSTRAINT_KINDS
 
+    if not isinstance(kind, str):  # an object or list would not even hash
+        known = ", ".join([*KINDS, *CONSTRAINT_KINDS])
+        raise CommandError(f"{where}.kind", f"must be a kind name, got {kind!r:.60}; known: {known}")
+
     if kind in CONSTRAINT_KINDS:
         return _constraint_from_dict(CONSTRAINT_KINDS[kind], data, where)
     if kind not in KINDS:

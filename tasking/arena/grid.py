@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import io
-import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -329,14 +328,16 @@ def arena_to_dict(arena: Arena) -> dict[str, Any]:
 def load_arena(path: str | Path) -> Arena:
     """Read an arena file: JSON if it ends in ``.json``, else the text format."""
     p = Path(path)
+    from tasking.jsonfile import MAX_BYTES, read_json
+
+    if p.suffix.lower() == ".json":
+        return arena_from_dict(read_json(p, ArenaError), source=str(p))
     try:
+        if p.stat().st_size > MAX_BYTES:
+            raise ArenaError(str(p), f"is larger than {MAX_BYTES // (1024 * 1024)} MiB")
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ArenaError(str(p), f"cannot be read ({exc.strerror or exc})") from None
-    if p.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ArenaError(f"{p}:{exc.lineno}:{exc.colno}", f"is not valid JSON ({exc.msg})") from None
-        return arena_from_dict(data, source=str(p))
+    except UnicodeDecodeError as exc:
+        raise ArenaError(str(p), f"is not UTF-8 text (byte {exc.start})") from None
     return parse_arena(text, source=str(p))

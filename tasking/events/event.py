@@ -579,8 +579,15 @@ def event_to_json(ev: Event) -> str:
 
 def event_from_json(text: str, where: str = "") -> Event:
     """Parse one JSON line; invalid JSON is an :class:`EventError` too."""
+    from tasking.jsonfile import check_shape
+
     try:
         obj = json.loads(text)
     except json.JSONDecodeError as exc:
         raise EventError(where or "event", f"not valid JSON ({exc.msg} at column {exc.colno})") from None
+    except RecursionError:
+        raise EventError(where or "event", "is nested too deep") from None
+    problem = check_shape(obj)
+    if problem:
+        raise EventError(where or "event", problem)
     return event_from_dict(obj, where)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TextIO
 
 from tasking.events.config import Rules
 from tasking.events.errors import EventError
@@ -39,7 +40,7 @@ def iter_stream(path: str | Path) -> Iterator[Event]:
         raise EventError(str(p), f"cannot be read ({exc.strerror or exc})") from None
     last: float | None = None
     with fh:
-        for n, line in enumerate(fh, start=1):
+        for n, line in enumerate(_lines(fh, p), start=1):
             if not line.strip():
                 continue
             where = f"{p} line {n}"
@@ -51,6 +52,16 @@ def iter_stream(path: str | Path) -> Iterator[Event]:
                 raise EventError(f"{where}: time", f"{ev.time:g} is before the previous event's {last:g}")
             last = ev.time
             yield ev
+
+
+def _lines(fh: TextIO, p: Path) -> Iterator[str]:
+    """The file's lines; bytes that are not UTF-8 are a named error, not a traceback."""
+    n = 0
+    try:
+        for n, line in enumerate(fh, start=1):  # noqa: B007 - n names the bad line below
+            yield line
+    except UnicodeDecodeError:
+        raise EventError(f"{p} line {n + 1}", "is not UTF-8 text") from None
 
 
 def read_stream(path: str | Path) -> list[Event]:
