@@ -63,9 +63,72 @@ Algorithm (all in arrays; :func:`solve_routes`)
    route kept per robot and task set) and the set-partitioning MIP over them
    is solved exactly: its optimum is :math:`z^*`.
 
-Limits: at most 62 tasks (masks are int64); supervisor requirements are not
-modelled (the caller refuses them); a label layer above ``max_labels`` or the
-time limit stops the proof and returns the incumbent with the best bound.
+Route rules (supervisor constraints that decompose by route)
+------------------------------------------------------------
+Index-level rules (:class:`RouteRule` subclasses; the constraint objects of
+``tasking`` translate themselves into them) change the route set, the route
+cost and the master.  With :math:`R_i` the routes robot ``i`` may take:
+
+- (C1) *forbidden visits* (:class:`ForbidRule`), *excluded successors*
+  (:class:`ExcludeRule`): a route of ``i`` never holds a forbidden task nor
+  the excluded move (pricing drops the extension);
+- (C2) *required task* ``j`` on robots ``R'`` (:class:`RequireRule`): routes
+  of robots outside ``R'`` never hold ``j``; a route holds ``j`` only within
+  its first ``N`` tasks and completing by the deadline; the task row becomes
+  :math:`\sum_r a_{rj} \lambda_r = 1`;
+- (C3) *one robot* for a set ``J`` (:class:`SameRouteRule`), hard:
+  :math:`\sum_r h_{rJ} \lambda_r \le 1` with :math:`h_{rJ} = 1` when route
+  ``r`` holds a task of ``J``.  Each robot takes at most one route, so in
+  0/1 terms at most one robot touches ``J``: exactly the constraint.  It is
+  the projection of the per-robot form :math:`\sum_{r \in R_i} h_{rJ}
+  \lambda_r \le g_i`, :math:`\sum_i g_i \le 1` (sum the rows; conversely
+  take :math:`g_i` the left side), so the LP is as strong with one row.
+  Its dual :math:`\sigma_J \le 0` is charged once, :math:`-\sigma_J`, when a
+  label first enters ``J`` (the mask says whether it already did);
+- (C4) *one robot*, soft (price ``w`` per task off the robot holding most):
+  columns :math:`g_i \ge 0` (the home robot), :math:`s_i \ge 0` (cost ``w``),
+  rows :math:`\sum_{r \in R_i} |r \cap J| \lambda_r - |J| g_i - s_i \le 0`
+  for every ``i`` and :math:`\sum_i g_i \le 1`.  In 0/1 terms the cheapest
+  choice of ``g`` is the robot with most tasks of ``J`` and
+  :math:`\sum_i s_i` counts the others: the kind's violation.  The duals
+  :math:`\rho_i \le 0` enter pricing as a per-task profit of robot ``i``;
+- (C5) *at most one task of* ``J`` *per route* (:class:`OnePerRouteRule`):
+  hard, pricing drops the extension into ``J`` of a label that already
+  holds one; soft, the route costs ``w`` per task of ``J`` beyond its first
+  (the kind's violation is a sum over routes);
+- (C6) *route limits* (:class:`RouteLimitRule`) on robot ``i``: travel
+  :math:`\sum K \le C` and last completion :math:`\le T`.  Completions grow
+  along a route (moves take no negative time), so the time limit is a
+  deadline ``T`` on every task of ``i``.  Hard: pricing drops an extension
+  past either limit (travel is a label resource).  Soft: the route costs
+  :math:`w (\max(0, \text{travel} - C) + \max(0, \text{end} - T))`, charged
+  as it grows (both terms only grow along a route).
+
+Non-route columns (``g``, ``s``, and an artificial column of cost ``M`` per
+required task that keeps the LP feasible) have bounds :math:`[0, \infty)`,
+so at the LP optimum every column's reduced cost is non-negative and the
+enumeration argument of step 4 holds unchanged: for any plan,
+:math:`\text{obj} \ge z_{LP} + \sum_r \bar c_r \lambda_r`.  The artificial
+columns only relax the LP, so :math:`z_{LP}` stays a lower bound; they are
+never part of a MIP.  With no feasible plan known, every route is
+enumerated (gap :math:`\infty`) and an infeasible MIP over them proves the
+rules infeasible.
+
+Dominance with rules (equal masks, so every mask-dependent charge and test
+of (C3)-(C5) is the same for both labels, and the same length, so (C2)'s
+position test too): label 1 dominates label 2 when :math:`t_1 \le t_2`,
+:math:`c_1 - \alpha_1 t_1 - w_1 \le c_2 - \alpha_1 t_2 - w_2` with ``w``
+the soft limit penalty charged so far, and, when robot ``i`` has a cost
+limit, travel :math:`x_1 \le x_2`.  Proof: any extension of label 2 is
+feasible for label 1 (it completes every task no later and travels no
+more); its cost differs by at most :math:`\alpha_1 (t_2 - t_1)` of idle;
+the final penalties satisfy :math:`w(x_1 + d) \le w(x_2 + d)` and the
+route end of label 1 is not later, so the totals compare as the keys.
+
+Limits: at most 62 tasks (masks are int64); precedences across robots and
+hard groups are not modelled (the caller refuses them); a label layer above
+``max_labels`` or the time limit stops the proof and returns the incumbent
+with the best bound.
 """
 
 from __future__ import annotations
@@ -81,7 +144,19 @@ from numpy.typing import NDArray
 from formulations.circuit import route_objective
 from formulations.model import ProblemArrays
 
-__all__ = ["MAX_TASKS", "RoutesResult", "route_cost", "solve_routes"]
+__all__ = [
+    "MAX_TASKS",
+    "ExcludeRule",
+    "ForbidRule",
+    "OnePerRouteRule",
+    "RequireRule",
+    "RouteLimitRule",
+    "RouteRule",
+    "RoutesResult",
+    "SameRouteRule",
+    "route_cost",
+    "solve_routes",
+]
 
 MAX_TASKS = 62
 """Most tasks :func:`solve_routes` accepts (route masks are int64 bitsets)."""
@@ -92,12 +167,14 @@ BoolArray = NDArray[np.bool_]
 Routes = list[list[int]]
 
 _EPS = 1e-7
+_LIMIT_TOL = 1e-6  # the tolerance of the constraint checks (a limit met within it holds)
 _BUCKETS = 200  # time buckets of the completion bound
 _HEURISTIC_KEEP = (8, 64)  # labels per node in the heuristic rounds, in order
 _COLUMNS_PER_LAYER = 20  # negative routes taken from one layer of one pricing
 _EXACT_STOP = 20  # an exact round that already found this many routes stops early
 _PRESOLVE_COLUMNS = 10_000  # HiGHS presolve for MIPs up to this many columns (see _Master.mip)
 _FIRST_MIP_S = 10.0  # at most this long for the first MIP over the enumerated routes
+_PAIR_CHUNK = 2_000_000  # label pairs compared at once by the three-criteria dominance
 
 
 @dataclass(frozen=True)
@@ -110,7 +187,8 @@ class RoutesResult:
         Task indices per robot of the best plan (by the full objective).
     objective : float
         Its objective (:func:`formulations.circuit.route_objective`,
-        including the estimated lateness of unscheduled tasks).
+        including the estimated lateness of unscheduled tasks) plus the soft
+        rules' penalties.
     bound : float or None
         Proven lower bound on the optimum (``None`` when column generation
         did not finish).
@@ -121,6 +199,9 @@ class RoutesResult:
     stats : dict
         Counts and seconds per phase (``columns``, ``iterations``,
         ``enumerated``, ``cg_s``, ``enum_s``, ``mip_s``, ``stopped``).
+    feasible : bool
+        False when the hard route rules cannot all hold (then ``proven``,
+        empty routes, ``objective`` and ``bound`` ``inf``).
     """
 
     routes: Routes
@@ -129,9 +210,205 @@ class RoutesResult:
     proven: bool
     lp_bound: float | None
     stats: dict[str, float | int | str] = field(default_factory=dict)
+    feasible: bool = True
 
 
-def route_cost(data: ProblemArrays, robot: int, route: Sequence[int]) -> float:
+# ----------------------------------------------------------------- route rules
+
+
+@dataclass(frozen=True)
+class RouteRule:
+    """Base of the index-level route rules (module docstring, (C1)-(C6)).
+
+    Attributes
+    ----------
+    label : str
+        The supervisor command the rule comes from.
+    slack : float or None
+        ``None``: hard; otherwise the price per unit of violation.
+    """
+
+    label: str
+    slack: float | None = field(default=None, kw_only=True)
+
+
+@dataclass(frozen=True)
+class ForbidRule(RouteRule):
+    """Robot ``robots[q]`` never does task ``tasks[q]`` (C1, hard)."""
+
+    robots: tuple[int, ...] = ()
+    tasks: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class ExcludeRule(RouteRule):
+    """Robot ``robots[q]`` never does ``b[q]`` right after ``a[q]`` (C1, hard)."""
+
+    robots: tuple[int, ...] = ()
+    a: tuple[int, ...] = ()
+    b: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class RequireRule(RouteRule):
+    """Task ``task`` is done by one of ``robots``, within its first slots and by a deadline (C2, hard)."""
+
+    task: int = 0
+    robots: tuple[int, ...] = ()
+    within_first: int | None = None
+    deadline: float | None = None
+
+
+@dataclass(frozen=True)
+class SameRouteRule(RouteRule):
+    """The scheduled tasks of ``tasks`` are on one route (C3 hard, C4 soft: per task off the home robot)."""
+
+    tasks: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class OnePerRouteRule(RouteRule):
+    """A route holds at most one task of ``tasks`` (C5; soft: per task beyond the first)."""
+
+    tasks: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class RouteLimitRule(RouteRule):
+    """Each robot of ``robots`` travels at most ``max_cost`` and ends by ``max_time`` (C6).
+
+    Soft: per unit of travel over ``max_cost`` and per time unit of the
+    route's last completion over ``max_time``.
+    """
+
+    robots: tuple[int, ...] = ()
+    max_cost: float | None = None
+    max_time: float | None = None
+
+
+def _bitmask(tasks: Sequence[int]) -> int:
+    out = 0
+    for j in tasks:
+        out |= 1 << int(j)
+    return out
+
+
+class _Rules:
+    """The rules compiled into arrays for one problem."""
+
+    def __init__(self, data: ProblemArrays, rules: Sequence[RouteRule]) -> None:
+        n, m, p = data.n, data.m, data.horizon
+        self.n, self.m = n, m
+        self.allowed = np.ones((n, m), dtype=bool)
+        self.arc_ok = np.ones((n, m + 1, m), dtype=bool)
+        self.mandatory = np.zeros(m, dtype=bool)
+        self.first = np.full(m, p, dtype=np.int64)  # a task's latest position (1-based count)
+        self.due = np.full((n, m), np.inf)  # hard latest completion per robot and task
+        self.cap = np.full(n, np.inf)  # hard travel limit per robot
+        self.soft_cap: list[tuple[BoolArray, float, float]] = []  # (robots, C, price)
+        self.soft_end: list[tuple[BoolArray, float, float]] = []  # (robots, T, price)
+        self.one_hard: list[int] = []  # masks of (C5) hard
+        self.one_soft: list[tuple[int, float]] = []
+        self.same_hard: list[int] = []  # masks of (C3)
+        self.same_soft: list[tuple[int, int, float]] = []  # (mask, |J|, price) of (C4)
+        for rule in rules:
+            self._add(rule, n, m)
+        self.any_soft = bool(self.soft_cap or self.soft_end or self.one_soft)
+
+    def _check(self, rule: RouteRule, robots: Sequence[int], tasks: Sequence[int]) -> None:
+        for r in robots:
+            if not 0 <= int(r) < self.n:
+                raise ValueError(f"{rule.label}: robot index {r} out of range 0..{self.n - 1}")
+        for j in tasks:
+            if not 0 <= int(j) < self.m:
+                raise ValueError(f"{rule.label}: task index {j} out of range 0..{self.m - 1}")
+
+    def _add(self, rule: RouteRule, n: int, m: int) -> None:
+        soft = rule.slack
+        if isinstance(rule, ForbidRule | ExcludeRule | RequireRule) and soft is not None:
+            raise ValueError(f"{rule.label}: {type(rule).__name__} has a hard form only")
+        if isinstance(rule, ForbidRule):
+            self._check(rule, rule.robots, rule.tasks)
+            self.allowed[list(rule.robots), list(rule.tasks)] = False
+        elif isinstance(rule, ExcludeRule):
+            self._check(rule, rule.robots, (*rule.a, *rule.b))
+            self.arc_ok[list(rule.robots), np.asarray(rule.a, dtype=np.int64) + 1, list(rule.b)] = False
+        elif isinstance(rule, RequireRule):
+            self._check(rule, rule.robots, (rule.task,))
+            j = rule.task
+            off = np.ones(n, dtype=bool)
+            off[list(rule.robots)] = False
+            self.allowed[off, j] = False
+            self.mandatory[j] = True
+            if rule.within_first is not None:
+                self.first[j] = min(int(self.first[j]), max(1, int(rule.within_first)))
+            if rule.deadline is not None:
+                self.due[:, j] = np.minimum(self.due[:, j], float(rule.deadline))
+        elif isinstance(rule, SameRouteRule | OnePerRouteRule):
+            self._check(rule, (), rule.tasks)
+            mask = _bitmask(rule.tasks)
+            if isinstance(rule, SameRouteRule):
+                if soft is None:
+                    self.same_hard.append(mask)
+                else:
+                    self.same_soft.append((mask, len(set(rule.tasks)), float(soft)))
+            elif soft is None:
+                self.one_hard.append(mask)
+            else:
+                self.one_soft.append((mask, float(soft)))
+        elif isinstance(rule, RouteLimitRule):
+            self._check(rule, rule.robots, ())
+            who = np.zeros(n, dtype=bool)
+            who[list(rule.robots)] = True
+            if soft is None:
+                if rule.max_cost is not None:
+                    self.cap[who] = np.minimum(self.cap[who], float(rule.max_cost))
+                if rule.max_time is not None:
+                    self.due[who] = np.minimum(self.due[who], float(rule.max_time))
+            else:
+                if rule.max_cost is not None:
+                    self.soft_cap.append((who, float(rule.max_cost), float(soft)))
+                if rule.max_time is not None:
+                    self.soft_end.append((who, float(rule.max_time), float(soft)))
+        else:
+            raise ValueError(f"{rule.label}: unknown route rule {type(rule).__name__}")
+
+    def tracks_travel(self, i: int) -> bool:
+        """Robot ``i``'s labels need their travel (a cost limit applies to it)."""
+        return bool(np.isfinite(self.cap[i]) or any(w[i] for w, _, _ in self.soft_cap))
+
+    def limit_penalty(self, i: int, travel: FloatArray, end: FloatArray) -> FloatArray:
+        """Soft route-limit penalty of routes of robot ``i`` with this travel and last completion."""
+        out = np.zeros(np.shape(travel))
+        for who, cap, w in self.soft_cap:
+            if who[i]:
+                out = out + w * np.maximum(0.0, travel - cap)
+        for who, t_end, w in self.soft_end:
+            if who[i]:
+                out = out + w * np.maximum(0.0, end - t_end)
+        return out
+
+    def master_penalty(self, routes: Sequence[Sequence[int]]) -> float:
+        """Soft (C4) penalties of a plan: tasks of each set off the robot holding most of them."""
+        total = 0.0
+        for mask, _size, w in self.same_soft:
+            counts = [sum(1 for j in r if (mask >> j) & 1) for r in routes]
+            total += w * (sum(counts) - max(counts, default=0))
+        return total
+
+    def plan_ok(self, routes: Sequence[Sequence[int]]) -> bool:
+        """The plan-level hard rules hold: required tasks scheduled, (C3) sets on one route."""
+        on = np.zeros(self.m, dtype=bool)
+        for r in routes:
+            on[list(r)] = True
+        if (self.mandatory & ~on).any():
+            return False
+        return all(sum(1 for r in routes if any((mask >> j) & 1 for j in r)) <= 1 for mask in self.same_hard)
+
+
+def route_cost(
+    data: ProblemArrays, robot: int, route: Sequence[int], rules: Sequence[RouteRule] | _Rules = ()
+) -> float:
     """Cost :math:`c_r` of one route (module docstring); ``inf`` if it is infeasible.
 
     Parameters
@@ -142,25 +419,44 @@ def route_cost(data: ProblemArrays, robot: int, route: Sequence[int]) -> float:
         Robot index.
     route : sequence of int
         Task indices in execution order.
+    rules : sequence of RouteRule, optional
+        Route rules (C1)-(C6): a route breaking a hard one is infeasible, a
+        soft one adds its per-route penalty.
 
     Returns
     -------
     float
-        Travel + idle and lateness penalties - revenue of the route alone.
+        Travel + idle and lateness penalties - revenue of the route alone,
+        plus the soft rules' per-route penalties.
     """
-    t, prev, total = float(data.t_now), 0, 0.0
-    for b in route:
+    rs = rules if isinstance(rules, _Rules) else _Rules(data, rules)
+    t, prev, total, travel = float(data.t_now), 0, 0.0, 0.0
+    seen = 0
+    for q, b in enumerate(route):
         if not (math.isfinite(data.K[robot, prev, b]) and math.isfinite(data.E[robot, prev, b])):
             return math.inf
+        if not (rs.allowed[robot, b] and rs.arc_ok[robot, prev, b]) or q >= rs.first[b]:
+            return math.inf
+        bit = 1 << int(b)
+        if any(mask & bit and mask & seen for mask in rs.one_hard):
+            return math.inf
+        total += sum(w for mask, w in rs.one_soft if mask & bit and mask & seen)
         arrival = t + float(data.E[robot, prev, b])
         done = max(arrival, float(data.t_min[b]))
         late = max(0.0, done - float(data.t_max[b]))
         if late > 1e-9 and data.hard_deadline[b]:
             return math.inf
+        if done > rs.due[robot, b] + _LIMIT_TOL:
+            return math.inf
+        travel += float(data.K[robot, prev, b])
         total += float(data.K[robot, prev, b]) + data.alpha_idle * (done - arrival) - float(data.revenue[b])
         if late > 0.0:
             total += data.alpha_late * late
-        t, prev = done, b + 1
+        t, prev, seen = done, b + 1, seen | bit
+    if travel > rs.cap[robot] + _LIMIT_TOL:
+        return math.inf
+    if route and (rs.soft_cap or rs.soft_end):
+        total += float(rs.limit_penalty(robot, np.array(travel), np.array(t)))
     return total
 
 
@@ -206,13 +502,45 @@ def _pareto_any_mask(node: IntArray, t: FloatArray, g: FloatArray, c: FloatArray
     return keep
 
 
+def _pareto_three(node: IntArray, mask: IntArray, t: FloatArray, g: FloatArray, x: FloatArray) -> BoolArray:
+    """Keep flags: per (node, mask), the labels no other beats in ``t``, ``g`` and ``x`` (ties dominated)."""
+    N = len(node)
+    keep = np.ones(N, dtype=bool)
+    if N == 0:
+        return keep
+    order = np.lexsort((x, g, t, mask, node))
+    ns, ms = node[order], mask[order]
+    ts, gs, xs = t[order], g[order], x[order]
+    first = np.r_[True, (ns[1:] != ns[:-1]) | (ms[1:] != ms[:-1])]
+    start = np.maximum.accumulate(np.where(first, np.arange(N), 0))
+    before = np.arange(N) - start  # earlier labels of the same group: not later in t
+    dominated = np.zeros(N, dtype=bool)
+    ends = np.cumsum(before)
+    lo = 0
+    while lo < N:  # chunks of labels whose pairs fit in _PAIR_CHUNK
+        base = ends[lo - 1] if lo else 0
+        hi = int(np.searchsorted(ends, base + _PAIR_CHUNK, side="right"))
+        hi = max(hi, lo + 1)
+        cnt = before[lo:hi]
+        k = np.repeat(np.arange(lo, hi), cnt)
+        if k.size:
+            offs = np.arange(k.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            e = start[k] + offs
+            hit = (gs[e] <= gs[k]) & (xs[e] <= xs[k]) & (ts[e] <= ts[k])
+            dominated[k[hit]] = True
+        lo = hi
+    keep[order[dominated]] = False
+    return keep
+
+
 class _Robot:
     """Per-robot arrays of the labelling."""
 
-    def __init__(self, data: ProblemArrays, i: int) -> None:
+    def __init__(self, data: ProblemArrays, i: int, rules: _Rules) -> None:
         m = data.m
         self.data, self.index, self.m, self.p = data, i, m, data.horizon
-        possible = data.possible[i].copy()
+        self.rules = rules
+        possible = data.possible[i] & rules.arc_ok[i] & rules.allowed[i][None, :]
         possible[np.arange(1, m + 1), np.arange(m)] = False  # b -> b is never a move
         self.possible = possible
         self.K = np.where(possible, data.K[i], np.inf)
@@ -220,24 +548,75 @@ class _Robot:
         finite_max = np.isfinite(data.t_max)
         self.hard = data.hard_deadline & finite_max
         self.tmax = np.where(finite_max, data.t_max, np.inf)
+        self.due = rules.due[i] + _LIMIT_TOL
+        self.cap = float(rules.cap[i]) + _LIMIT_TOL
+        self.travel = rules.tracks_travel(i)
+        self.soft_limits = any(w[i] for w, _, _ in rules.soft_cap) or any(w[i] for w, _, _ in rules.soft_end)
 
     def extend(
-        self, node: IntArray, t: FloatArray, c: FloatArray, tc: FloatArray, mask: IntArray, prof: FloatArray
-    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray, IntArray]:
-        """Every feasible one-task extension: (parent, task, done, reduced, true cost, mask)."""
-        d = self.data
+        self,
+        labels: tuple[IntArray, FloatArray, FloatArray, FloatArray, IntArray, FloatArray, FloatArray],
+        prof: FloatArray,
+        q: int,
+        touch: Sequence[tuple[int, float]],
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray, IntArray, FloatArray, FloatArray]:
+        """Every feasible one-task extension at position ``q``.
+
+        ``labels`` is (node, t, reduced, true cost, mask, travel, soft limit
+        penalty); returns (parent, task, done, reduced, true cost, mask,
+        travel, penalty).  ``touch``: (mask, charge) of the (C3) rows, charged
+        when a label first enters the set.
+        """
+        d, rs = self.data, self.rules
+        node, t, c, tc, mask, x, pen = labels
         li, b = np.nonzero(self.possible[node] & ~_bits(mask, self.m))
+        pos_ok = rs.first[b] > q
+        li, b = li[pos_ok], b[pos_ok]
         arrival = t[li] + self.E[node[li], b]
         done = np.maximum(arrival, d.t_min[b])
         late = np.maximum(0.0, done - self.tmax[b])
-        ok = ~(self.hard[b] & (late > 1e-9))
-        step = self.K[node[li], b] + d.alpha_idle * (done - arrival) + d.alpha_late * late
-        li, b, done, step = li[ok], b[ok], done[ok], step[ok]
-        new_mask = mask[li] | (np.int64(1) << b.astype(np.int64))
-        return li, b, done, c[li] + step - prof[b], tc[li] + step - d.revenue[b], new_mask
+        move = self.K[node[li], b]
+        nx = x[li] + move
+        ok = ~(self.hard[b] & (late > 1e-9)) & (done <= self.due[b]) & (nx <= self.cap)
+        bit = np.int64(1) << b.astype(np.int64)
+        old = mask[li]
+        for one in rs.one_hard:
+            ok &= ~(((bit & one) != 0) & ((old & one) != 0))
+        li, b, done, late, move, nx, bit, old = (
+            li[ok],
+            b[ok],
+            done[ok],
+            late[ok],
+            move[ok],
+            nx[ok],
+            bit[ok],
+            old[ok],
+        )
+        arrival = arrival[ok]
+        step = move + d.alpha_idle * (done - arrival) + d.alpha_late * late
+        for one, w in rs.one_soft:
+            step = step + w * (((bit & one) != 0) & ((old & one) != 0))
+        npen = pen[li]
+        if self.soft_limits:
+            npen = rs.limit_penalty(self.index, nx, done)
+            step = step + npen - pen[li]
+        red = c[li] + step - prof[b]
+        for same, charge in touch:
+            if charge:
+                red = red + charge * (((bit & same) != 0) & ((old & same) == 0))
+        return li, b, done, red, tc[li] + step - d.revenue[b], old | bit, nx, npen
 
     def completion_bound(self, prof: FloatArray) -> tuple[FloatArray, float, float]:
         """``G[r, a, k]`` of the module docstring, with the buckets' origin and width."""
+        # Validity with route rules: G is the minimum of a relaxation.  It keeps the rules' forbidden
+        # visits and moves (in self.possible) and the pricing's per-task profits (prof, duals of the
+        # task rows and of the (C4) rows included), and drops the rest: masks, positions (C2), the
+        # deadlines of (C2) and (C6), travel limits, the one-per-route test (C5).  Dropping constraints
+        # only enlarges the set of extensions minimised over; the dropped charges (the (C3) entry charge
+        # -sigma >= 0, the soft (C5) and (C6) penalties, whose increments along a route are >= 0) only
+        # raise a real extension's reduced cost.  So for every real extension of a label, its reduced
+        # cost is >= the relaxed path's, which is >= G: c + G is a lower bound, and pruning a label with
+        # c + G - mu above the threshold loses no route below it.
         d, m, p = self.data, self.m, self.p
         fin_e = self.E[np.isfinite(self.E)]
         span = p * (float(fin_e.max()) if fin_e.size else 1.0) + float(
@@ -281,6 +660,7 @@ class _Robot:
         per_node: int = 8,
         gap: float = 0.0,
         bound: tuple[FloatArray, float, float] | None = None,
+        touch: Sequence[tuple[int, float]] = (),
         max_labels: int,
         deadline: float,
         clock: Callable[[], float],
@@ -297,6 +677,8 @@ class _Robot:
         c = np.zeros(1)
         tc = np.zeros(1)
         mask = np.zeros(1, dtype=np.int64)
+        x = np.zeros(1)
+        pen = np.zeros(1)
         layers: list[tuple[IntArray, IntArray]] = []
         costs_by_layer: list[FloatArray] = []
         masks_by_layer: list[IntArray] = []
@@ -306,32 +688,39 @@ class _Robot:
         for q in range(self.p):
             if clock() > deadline:
                 raise _BudgetError("time limit")
-            li, b, done, nc, ntc, nmask = self.extend(node, t, c, tc, mask, prof)
+            li, b, done, nc, ntc, nmask, nx, npen = self.extend(
+                (node, t, c, tc, mask, x, pen), prof, q, touch
+            )
             if bound is not None:
                 G, origin, width = bound
                 k = np.clip(np.floor((done - origin) / width), 0, G.shape[2] - 1).astype(np.int64)
                 alive = nc + G[self.p - q - 1, b + 1, k] - mu <= limit + (
                     _EPS if mode == "enumerate" else 0.0
                 )
-                li, b, done, nc, ntc, nmask = (
+                li, b, done, nc, ntc, nmask, nx, npen = (
                     li[alive],
                     b[alive],
                     done[alive],
                     nc[alive],
                     ntc[alive],
                     nmask[alive],
+                    nx[alive],
+                    npen[alive],
                 )
             if len(li) > max_labels:
                 raise _BudgetError(f"{len(li)} labels in one layer")
             if clock() > deadline:
                 raise _BudgetError("time limit")
             nnode = b + 1
-            g = nc - self.data.alpha_idle * done
+            g = nc - self.data.alpha_idle * done - npen
             if mode == "heuristic":
                 keep = _pareto_any_mask(nnode, done, g, nc, per_node)
+            elif self.travel:
+                keep = _pareto_three(nnode, nmask, done, g, nx)
             else:
                 keep = _pareto_equal_masks(nnode, done, g, nmask)
             node, t, c, tc, mask, parent = nnode[keep], done[keep], nc[keep], ntc[keep], nmask[keep], li[keep]
+            x, pen = nx[keep], npen[keep]
             layers.append((node, parent))
             costs_by_layer.append(tc)
             masks_by_layer.append(mask)
@@ -346,7 +735,7 @@ class _Robot:
                 break
         # the true cost and mask of each found label, then back to task sequences
         picks = [(q, j) for q, sel in found for j in sel.tolist()]
-        if mode == "enumerate" and picks:  # the cheapest route per task set
+        if mode == "enumerate" and picks:  # the cheapest route per task set (the master sees only the set)
             q_of = np.concatenate([np.full(len(sel), q) for q, sel in found])
             j_of = np.concatenate([sel for _, sel in found])
             cost = np.concatenate(
@@ -368,18 +757,62 @@ class _Robot:
                 jj, qq = int(par[jj]), qq - 1
             routes.append(seq[::-1])
         # the cost recomputed per route (not the label's running sum) keeps one float association
-        return routes, np.array([route_cost(self.data, self.index, r) for r in routes], dtype=np.float64)
+        return routes, np.array(
+            [route_cost(self.data, self.index, r, self.rules) for r in routes], dtype=np.float64
+        )
 
 
 class _Master:
-    """The restricted master: columns, their LP and MIP (HiGHS via scipy)."""
+    """The restricted master: route columns, the rules' rows and columns, their LP and MIP (HiGHS via scipy).
 
-    def __init__(self, data: ProblemArrays) -> None:
-        self.n, self.m = data.n, data.m
+    Rows: ``m`` task rows (``= 1`` for required tasks), ``n`` robot rows,
+    one (C3) row per hard same-route set, ``n + 1`` (C4) rows per soft one.
+    Fixed columns after the routes' (never in ``self.routes``): ``g`` and
+    ``s`` of each soft set, and the artificial columns of required tasks
+    (LP only).
+    """
+
+    def __init__(self, data: ProblemArrays, rules: _Rules, artificial_cost: float) -> None:
+        n, m = data.n, data.m
+        self.n, self.m, self.rules = n, m, rules
         self.robot: list[int] = []
         self.routes: Routes = []
         self.cost: list[float] = []
         self._index: dict[tuple[int, tuple[int, ...]], int] = {}
+        self._rows: list[IntArray] = []
+        self._vals: list[FloatArray] = []
+        self.same_row0 = m + n
+        self.soft_row0 = self.same_row0 + len(rules.same_hard)
+        self.num_rows = self.soft_row0 + (n + 1) * len(rules.same_soft)
+        self.eq = np.zeros(self.num_rows, dtype=bool)
+        self.eq[:m] = rules.mandatory
+        # fixed columns: (rows, values, cost, integer, artificial)
+        fixed: list[tuple[IntArray, FloatArray, float, bool, bool]] = []
+        for k, (_mask, size, w) in enumerate(rules.same_soft):
+            r0 = self.soft_row0 + (n + 1) * k
+            for i in range(n):  # g_i: -|J| in robot i's row, 1 in the sum row
+                fixed.append((np.array([r0 + i, r0 + n]), np.array([-float(size), 1.0]), 0.0, True, False))
+            for i in range(n):  # s_i
+                fixed.append((np.array([r0 + i]), np.array([-1.0]), w, False, False))
+        for j in np.flatnonzero(rules.mandatory).tolist():
+            fixed.append((np.array([j]), np.array([1.0]), artificial_cost, False, True))
+        self.fixed = fixed
+
+    def coefficients(self, robot: int, route: Sequence[int]) -> tuple[IntArray, FloatArray]:
+        """Rows and values of a route column."""
+        rows = [*route, self.m + robot]
+        vals = [1.0] * (len(route) + 1)
+        mask = _bitmask(route)
+        for k, same in enumerate(self.rules.same_hard):
+            if mask & same:
+                rows.append(self.same_row0 + k)
+                vals.append(1.0)
+        for k, (same, _size, _w) in enumerate(self.rules.same_soft):
+            cnt = bin(mask & same).count("1")
+            if cnt:
+                rows.append(self.soft_row0 + (self.n + 1) * k + robot)
+                vals.append(float(cnt))
+        return np.asarray(rows, dtype=np.int64), np.asarray(vals, dtype=np.float64)
 
     def add(self, robot: int, route: Sequence[int], cost: float) -> bool:
         """Add a column; False when it is empty, infeasible or already there."""
@@ -390,6 +823,9 @@ class _Master:
         self.robot.append(robot)
         self.routes.append(list(route))
         self.cost.append(cost)
+        rows, vals = self.coefficients(robot, route)
+        self._rows.append(rows)
+        self._vals.append(vals)
         return True
 
     def column(self, robot: int, route: Sequence[int], cost: float) -> int | None:
@@ -397,65 +833,109 @@ class _Master:
         self.add(robot, route, cost)
         return self._index.get((robot, tuple(route)))
 
-    def _matrix(self, cols: Sequence[int]) -> object:
+    def _system(self, cols: Sequence[int], artificial: bool) -> tuple[object, FloatArray, FloatArray]:
+        """(matrix, costs, integrality) over route columns ``cols`` and the fixed columns."""
         from scipy.sparse import csc_matrix
 
-        rows = np.concatenate([np.r_[self.routes[k], self.m + self.robot[k]] for k in cols]).astype(np.int64)
-        lens = np.array([len(self.routes[k]) + 1 for k in cols], dtype=np.int64)
-        idx = np.repeat(np.arange(len(cols)), lens)
-        return csc_matrix((np.ones(len(rows)), (rows, idx)), shape=(self.m + self.n, len(cols)))
+        fixed = [f for f in self.fixed if artificial or not f[4]]
+        rows = [self._rows[k] for k in cols] + [f[0] for f in fixed]
+        vals = [self._vals[k] for k in cols] + [f[1] for f in fixed]
+        lens = np.array([len(r) for r in rows], dtype=np.int64)
+        idx = np.repeat(np.arange(len(rows)), lens)
+        A = csc_matrix(
+            (np.concatenate(vals) if vals else np.zeros(0), (np.concatenate(rows) if rows else idx, idx)),
+            shape=(self.num_rows, len(rows)),
+        )
+        cost = np.asarray([self.cost[k] for k in cols] + [f[2] for f in fixed], dtype=np.float64)
+        integer = np.asarray([1.0] * len(cols) + [1.0 if f[3] else 0.0 for f in fixed])
+        return A, cost, integer
 
-    def lp(self) -> tuple[float, FloatArray, FloatArray, FloatArray]:
-        """LP value, task duals, robot duals (all <= 0) and the column values."""
+    def lp(self) -> tuple[float, FloatArray]:
+        """LP value and the row duals (``<= 0`` on inequality rows)."""
         from scipy.optimize import linprog
 
         cols = list(range(len(self.cost)))
-        if not cols:
-            return 0.0, np.zeros(self.m), np.zeros(self.n), np.zeros(0)
+        A, cost, _ = self._system(cols, artificial=True)
+        if A.shape[1] == 0:  # type: ignore[attr-defined]
+            return 0.0, np.zeros(self.num_rows)
+        A = A.tocsr()  # type: ignore[attr-defined]
+        le, eq = np.flatnonzero(~self.eq), np.flatnonzero(self.eq)
         res = linprog(
-            np.asarray(self.cost),
-            A_ub=self._matrix(cols),
-            b_ub=np.ones(self.m + self.n),
+            cost,
+            A_ub=A[le] if le.size else None,
+            b_ub=self._rhs()[le] if le.size else None,
+            A_eq=A[eq] if eq.size else None,
+            b_eq=self._rhs()[eq] if eq.size else None,
             bounds=(0, None),
             method="highs",
         )
         if res.status != 0:
             raise RuntimeError(f"restricted master LP failed: {res.message}")
-        duals = np.minimum(0.0, np.asarray(res.ineqlin.marginals, dtype=np.float64))
-        return float(res.fun), duals[: self.m], duals[self.m :], np.asarray(res.x, dtype=np.float64)
+        duals = np.zeros(self.num_rows)
+        if le.size:
+            duals[le] = np.minimum(0.0, np.asarray(res.ineqlin.marginals, dtype=np.float64))
+        if eq.size:
+            duals[eq] = np.asarray(res.eqlin.marginals, dtype=np.float64)
+        return float(res.fun), duals
 
-    def mip(self, cols: Sequence[int], time_limit: float | None) -> tuple[list[int], float, bool] | None:
-        """Best 0/1 choice among ``cols``: (chosen columns, value, proven), or None."""
+    def _rhs(self) -> FloatArray:
+        rhs = np.ones(self.num_rows)
+        rhs[self.soft_row0 :] = 0.0
+        for k in range(len(self.rules.same_soft)):
+            rhs[self.soft_row0 + (self.n + 1) * k + self.n] = 1.0  # sum of g
+        return rhs
+
+    def mip(
+        self, cols: Sequence[int], time_limit: float | None
+    ) -> tuple[list[int], float, bool, bool] | None:
+        """Best 0/1 choice among ``cols``: (chosen columns, value, proven, infeasible), or None."""
         from scipy.optimize import Bounds, LinearConstraint, milp
 
-        if not cols:
-            return [], 0.0, True
+        A, cost, integer = self._system(cols, artificial=False)
+        if A.shape[1] == 0:  # type: ignore[attr-defined]
+            feasible = not self.eq.any()
+            return ([], 0.0, True, False) if feasible else ([], math.inf, True, True)
         # HiGHS 1.16 can stall for minutes, past its time limit, right after
         # presolving a wide set-packing model (28k columns); on a few thousand
         # columns its presolve makes the proof several times faster
         options: dict[str, float | bool] = {"presolve": len(cols) <= _PRESOLVE_COLUMNS}
         if time_limit is not None:
             options["time_limit"] = max(0.01, time_limit)
+        rhs = self._rhs()
         res = milp(
-            np.asarray([self.cost[k] for k in cols]),
-            constraints=LinearConstraint(self._matrix(cols), -np.inf, 1.0),
-            integrality=np.ones(len(cols)),
-            bounds=Bounds(0, 1),
+            cost,
+            constraints=LinearConstraint(A, np.where(self.eq, rhs, -np.inf), rhs),
+            integrality=integer,
+            bounds=Bounds(0, np.where(integer > 0, 1.0, np.inf)),
             options=options,
         )
         if res.x is None:
-            return None
-        chosen = [cols[k] for k in np.flatnonzero(res.x > 0.5).tolist()]
-        return chosen, float(res.fun), bool(res.status == 0)
+            return ([], math.inf, True, True) if res.status == 2 else None
+        chosen = [cols[k] for k in np.flatnonzero(res.x[: len(cols)] > 0.5).tolist()]
+        return chosen, float(res.fun), bool(res.status == 0), False
 
-    def reduced_costs(self, cols: Sequence[int], pi: FloatArray, mu: FloatArray) -> FloatArray:
-        """Reduced cost of each column in ``cols`` under the duals."""
+    def reduced_costs(self, cols: Sequence[int], duals: FloatArray) -> FloatArray:
+        """Reduced cost of each route column in ``cols`` under the row duals."""
         if not cols:
             return np.zeros(0)
-        A = self._matrix(cols)
-        duals = np.r_[pi, mu]
-        priced = np.asarray(A.T @ duals, dtype=np.float64).ravel()  # type: ignore[attr-defined]
-        return np.asarray([self.cost[k] for k in cols], dtype=np.float64) - priced
+        return np.asarray(
+            [self.cost[k] - float(duals[self._rows[k]] @ self._vals[k]) for k in cols], dtype=np.float64
+        )
+
+    def pricing(
+        self, duals: FloatArray, robot: int, revenue: FloatArray
+    ) -> tuple[FloatArray, float, list[tuple[int, float]]]:
+        """Per-task profit, robot dual and (C3) entry charges of ``robot``'s pricing."""
+        prof = revenue + duals[: self.m]
+        for k, (same, _size, _w) in enumerate(self.rules.same_soft):
+            rho = float(duals[self.soft_row0 + (self.n + 1) * k + robot])
+            if rho:
+                members = np.array([(same >> j) & 1 for j in range(self.m)], dtype=bool)
+                prof = prof + rho * members
+        touch = [
+            (same, max(0.0, -float(duals[self.same_row0 + k]))) for k, same in enumerate(self.rules.same_hard)
+        ]
+        return prof, float(duals[self.m + robot]), touch
 
     def plan(self, chosen: Sequence[int]) -> Routes:
         routes: Routes = [[] for _ in range(self.n)]
@@ -468,6 +948,7 @@ def solve_routes(
     data: ProblemArrays,
     *,
     initial: Sequence[Sequence[int]] = (),
+    rules: Sequence[RouteRule] = (),
     time_limit: float | None = None,
     max_labels: int = 400_000,
     clock: Callable[[], float] = time.perf_counter,
@@ -481,6 +962,8 @@ def solve_routes(
     initial : sequence of sequence of int
         Initial routes per robot (a feasible plan, e.g. from the local
         search); the first upper bound and the first columns.
+    rules : sequence of RouteRule
+        Route rules (C1)-(C6), hard or soft.
     time_limit : float, optional
         Seconds on ``clock``; when it runs out the best plan so far is
         returned with the best proven bound (``None`` before the LP bound).
@@ -495,13 +978,15 @@ def solve_routes(
     Returns
     -------
     RoutesResult
-        The best plan, its objective, the bound and per-phase statistics.
+        The best plan, its objective (soft rules' penalties included), the
+        bound and per-phase statistics; ``feasible`` is false (and
+        ``proven`` true) when the hard rules cannot all hold.
 
     Raises
     ------
     ValueError
         More than :data:`MAX_TASKS` tasks, ``initial`` of the wrong length or
-        with an infeasible route.
+        with an infeasible route, a rule naming an index out of range.
     """
     n, m = data.n, data.m
     if m > MAX_TASKS:
@@ -509,39 +994,62 @@ def solve_routes(
     start = [list(map(int, r)) for r in initial] if initial else [[] for _ in range(n)]
     if len(start) != n:
         raise ValueError(f"initial has {len(start)} routes for {n} robots")
+    rs = _Rules(data, rules)
     t0 = clock()
     deadline = math.inf if time_limit is None else t0 + time_limit
     stats: dict[str, float | int | str] = {"columns": 0, "iterations": 0, "enumerated": 0, "stopped": ""}
-    robots = [_Robot(data, i) for i in range(n)]
-    master = _Master(data)
+    robots = [_Robot(data, i, rs) for i in range(n)]
+    finite = data.K[np.isfinite(data.K)]
+    scale = float(np.abs(finite).max()) if finite.size else 1.0
+    master = _Master(data, rs, 1e3 * (1.0 + scale * data.horizon * n + float(np.abs(data.revenue).sum())))
     for i, r in enumerate(start):
-        cost = route_cost(data, i, r)
+        cost = route_cost(data, i, r, rs)
         if not math.isfinite(cost):
             raise ValueError(f"initial route of robot {i} is infeasible: {r}")
         master.add(i, r, cost)
     for i in range(n):
         for b in np.flatnonzero(robots[i].possible[0]).tolist():
-            master.add(i, [b], route_cost(data, i, [b]))
+            master.add(i, [b], route_cost(data, i, [b], rs))
+
+    def value(routes: Routes) -> float:
+        """Full objective (estimates and soft penalties); ``inf`` for a plan breaking a hard rule."""
+        if not rs.plan_ok(routes):
+            return math.inf
+        pen = rs.master_penalty(routes)
+        if rs.any_soft:
+            pen += sum(route_cost(data, i, r, rs) - route_cost(data, i, r) for i, r in enumerate(routes) if r)
+        return route_objective(data, routes) + pen
 
     best_routes = start
-    best_obj = route_objective(data, start)
+    best_obj = value(start)
     bound: float | None = None
     lp_bound: float | None = None
 
-    def result(proven: bool) -> RoutesResult:
+    def result(proven: bool, feasible: bool = True) -> RoutesResult:
         stats["columns"] = len(master.cost)
+        if not feasible:
+            return RoutesResult(
+                [[] for _ in range(n)], math.inf, math.inf, True, lp_bound, dict(stats), False
+            )
         return RoutesResult(best_routes, best_obj, bound, proven, lp_bound, dict(stats))
 
     def consider(routes: Routes) -> None:
         nonlocal best_routes, best_obj
-        obj = route_objective(data, routes)
+        obj = value(routes)
         if obj < best_obj - 1e-12:
             best_routes, best_obj = routes, obj
 
     def gap_to_incumbent() -> float:
-        """UB - z_LP with UB the incumbent's set-partitioning value (no estimates)."""
-        incumbent = sum(route_cost(data, i, r) for i, r in enumerate(best_routes))
+        """UB - z_LP with UB the incumbent's set-partitioning value (no estimates); inf without one."""
+        if not math.isfinite(best_obj):
+            return math.inf
+        incumbent = sum(route_cost(data, i, r, rs) for i, r in enumerate(best_routes)) + rs.master_penalty(
+            best_routes
+        )
         return incumbent - z + 1e-9 * max(1.0, abs(z))
+
+    def priced(duals: FloatArray) -> list[tuple[FloatArray, float, list[tuple[int, float]]]]:
+        return [master.pricing(duals, i, data.revenue) for i in range(n)]
 
     # 1. column generation: heuristic rounds, then exact rounds until none is negative
     modes = [*(("heuristic", k) for k in _HEURISTIC_KEEP), ("exact", 0)]
@@ -549,18 +1057,22 @@ def solve_routes(
     try:
         while True:
             stats["iterations"] = int(stats["iterations"]) + 1
-            z, pi, mu, _ = master.lp()
-            prof = data.revenue + pi
+            z, duals = master.lp()
+            per = priced(duals)
             mode, keep = modes[level]
             added = 0
-            bounds = [rb.completion_bound(prof) if mode == "exact" else None for rb in robots]
+            bounds = [
+                rb.completion_bound(per[i][0]) if mode == "exact" else None for i, rb in enumerate(robots)
+            ]
             for i, rb in enumerate(robots):
+                prof, mu, touch = per[i]
                 routes, costs = rb.label(
                     prof,
-                    float(mu[i]),
+                    mu,
                     mode=mode,
                     per_node=keep,
                     bound=bounds[i],
+                    touch=touch,
                     max_labels=max_labels,
                     deadline=deadline,
                     clock=clock,
@@ -583,24 +1095,26 @@ def solve_routes(
     left = deadline - clock()
     share = None if time_limit is None else max(0.01, min(0.1 * time_limit, left / 2))
     got = master.mip(list(range(len(master.cost))), share)
-    if got is not None:
+    if got is not None and not got[3]:
         consider(master.plan(got[0]))
     if best_obj <= z + 1e-9 * max(1.0, abs(z)):
         bound = best_obj
         return result(True)
 
-    # 3. every route within the gap, then the exact MIP over them
+    # 3. every route within the gap (every route when no plan is known), then the exact MIP over them
     gap = gap_to_incumbent()
     t1 = clock()
     try:
         cols: list[int] = []
         for i, rb in enumerate(robots):  # the duals of the last (exact) round, and its bounds
+            prof, mu, touch = per[i]
             routes, costs = rb.label(
                 prof,
-                float(mu[i]),
+                mu,
                 mode="enumerate",
                 gap=gap,
                 bound=bounds[i],
+                touch=touch,
                 max_labels=max_labels,
                 deadline=deadline,
                 clock=clock,
@@ -614,16 +1128,21 @@ def solve_routes(
         stats["stopped"] = f"enumeration: {stop}"
         stats["enum_s"] = clock() - t1
         return result(False)
-    # the incumbent stays representable
-    incumbent_cols = [master.column(i, r, route_cost(data, i, r)) for i, r in enumerate(best_routes)]
-    cols = sorted(set(cols) | {k for k in incumbent_cols if k is not None})
+
+    def incumbent_columns() -> set[int]:
+        if not math.isfinite(best_obj):
+            return set()
+        ks = [master.column(i, r, route_cost(data, i, r, rs)) for i, r in enumerate(best_routes)]
+        return {k for k in ks if k is not None}
+
+    cols = sorted(set(cols) | incumbent_columns())  # the incumbent stays representable
     stats["enumerated"] = len(cols)
     stats["enum_s"] = clock() - t1
     # 4. the MIP over the enumerated routes: a short first run finds a better
     # plan (it usually finds the optimum), the routes beyond the smaller gap go,
     # and the final run proves it
     t2 = clock()
-    red = master.reduced_costs(cols, pi, mu)
+    red = master.reduced_costs(cols, duals)
     for stage in ("first", "final"):
         left = deadline - clock()
         if left <= 0:
@@ -631,11 +1150,14 @@ def solve_routes(
             return result(False)
         gap = gap_to_incumbent()
         within = {k for k, rc in zip(cols, red.tolist(), strict=True) if rc <= gap + _EPS}
-        incumbent_cols = [master.column(i, r, route_cost(data, i, r)) for i, r in enumerate(best_routes)]
-        subset = sorted(within | {k for k in incumbent_cols if k is not None})
+        subset = sorted(within | incumbent_columns())
         share = min(left / 3, _FIRST_MIP_S) if stage == "first" else (None if time_limit is None else left)
         got = master.mip(subset, share)
-        if got is not None:
+        if got is not None and got[3] and not math.isfinite(best_obj):
+            # every feasible route (the cheapest per task set) was enumerated: no plan meets the rules
+            stats["mip_s"] = clock() - t2
+            return result(True, feasible=False)
+        if got is not None and not got[3]:
             consider(master.plan(got[0]))
         if stage == "final":
             stats["mip_s"] = clock() - t2

@@ -6,25 +6,43 @@ do not.  On the random 3 x 25 ``time_windows`` family it proves optima that
 CP-SAT on the circuit model does not reach in 60 s (``bench/results/random_small.md``).
 
 It plans the instance after soft commands (cost factors, deadlines) are
-applied; hard commands (assignments, forbidden tasks, groups, excluded
-successors) are not modelled, so they are refused with the method to use
-instead.
+applied.  Hard forbids and interrupts, assignments (robots, first slots,
+deadline) and excluded successors become route rules of
+:mod:`formulations.routes` (pricing drops the routes that break them, an
+assigned task's row must be covered); constraint objects with the
+``routes`` form translate themselves (:meth:`Constraint.route_rules`):
+same robot (a master row per set, or the home-robot columns when soft),
+different robots and route limits (pricing resources, or per-route
+penalties when soft).  Precedences (they couple the schedules of different
+robots), hard groups and constraint objects without the form are refused
+before solving, naming the methods that can.  No plan meeting the hard
+rules is reported as ``INFEASIBLE`` (proven by enumerating every route).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 
-from formulations.routes import MAX_TASKS, solve_routes
-from tasking.command_log import CommandLog
+from formulations.requirements import AssignReq, ExcludeReq, ForbidReq, Requirement
+from formulations.routes import (
+    MAX_TASKS,
+    ExcludeRule,
+    ForbidRule,
+    RequireRule,
+    RouteRule,
+    route_cost,
+    solve_routes,
+)
+from tasking.command_log import CommandLog, Directives
 from tasking.commands import Command
 from tasking.instance import Instance
 from tasking.local_search import UnsupportedCommandError, anytime_plan
-from tasking.plan import Plan, Status, plan_from_routes
+from tasking.plan import Plan, Status, plan_from_routes, relative_gap
 
-__all__ = ["colgen_plan"]
+__all__ = ["colgen_plan", "route_rules"]
 
 _START_CALLS = 4000  # most clock readings the deterministic starting local search may take
 
@@ -41,6 +59,66 @@ class _CallClock:
     def __call__(self) -> float:
         self.now += self.step
         return self.now
+
+
+def _thesis_rule(req: Requirement) -> RouteRule:
+    """The route rule of a hard thesis command's requirement (forbid, assign, exclude)."""
+    if isinstance(req, ForbidReq):
+        return ForbidRule(req.label, robots=tuple(map(int, req.robots)), tasks=tuple(map(int, req.tasks)))
+    if isinstance(req, AssignReq):
+        return RequireRule(
+            req.label, task=req.task, robots=req.robots, within_first=req.within_first, deadline=req.deadline
+        )
+    if isinstance(req, ExcludeReq):
+        return ExcludeRule(
+            req.label, robots=tuple(map(int, req.robots)), a=tuple(map(int, req.a)), b=tuple(map(int, req.b))
+        )
+    raise UnsupportedCommandError(
+        f"the routes method does not model '{req.label}' (a hard group couples the routes' counts); "
+        "use Planner('circuit', 'cpsat') or Planner('exact', 'highs')"
+    )
+
+
+def route_rules(
+    directives: Directives, requirements: Sequence[Requirement], instance: Instance
+) -> list[RouteRule]:
+    """The route rules of the commands in force, or the refusal of the first one colgen cannot enforce.
+
+    Parameters
+    ----------
+    directives : Directives
+        The resolved commands.
+    requirements : sequence of Requirement
+        Their index-level requirements (:meth:`Directives.requirements`).
+    instance : Instance
+        The prepared instance.
+
+    Raises
+    ------
+    tasking.constraints.UnsupportedConstraintError
+        A constraint object without the ``routes`` form (a precedence, a
+        user's constraint), naming it and the methods that can.
+    UnsupportedCommandError
+        A hard group.
+    """
+    from tasking.constraints import Precede, UnsupportedConstraintError, methods_for
+
+    rules: list[RouteRule] = []
+    for c in directives.constraints:
+        if "routes" not in c.forms():
+            why = (
+                " (a precedence couples the schedules of different robots;"
+                " the route method prices each route alone)"
+                if isinstance(c, Precede)
+                else " (it has no route rules: Constraint.route_rules)"
+            )
+            raise UnsupportedConstraintError(
+                c.label, "colgen", [m for m in methods_for(c) if m != "colgen"], why
+            )
+        rules.extend(c.route_rules(instance))
+    objects = {c.label for c in directives.constraints}
+    rules.extend(_thesis_rule(req) for req in requirements if req.label not in objects)
+    return rules
 
 
 def colgen_plan(
@@ -62,7 +140,9 @@ def colgen_plan(
     horizon : int, optional
         Most tasks per robot (default ``instance.horizon``).
     commands : CommandLog or sequence of Command, optional
-        Supervisor commands; only soft ones (no MILP rows) are accepted.
+        Supervisor commands: soft ones as cost factors, hard forbids,
+        assignments and exclusions, and the constraint objects with route
+        rules (same robot, different robots, route limits; hard or soft).
     time_limit : float, optional
         Seconds on ``clock`` for the whole call (``None``: until proven).
     seed : int
@@ -78,16 +158,21 @@ def colgen_plan(
     Returns
     -------
     Plan
-        Status ``OPTIMAL`` with the proven optimum as bound, or ``FEASIBLE``
+        Status ``OPTIMAL`` with the proven optimum as bound, ``FEASIBLE``
         with the best plan and the best proven bound (``nan`` when column
-        generation did not finish); backend ``"colgen"``, formulation
-        ``"routes"``; figures recomputed from the routes.  The message names
-        the phase that stopped the proof, if any.
+        generation did not finish), or ``INFEASIBLE`` (empty routes) when no
+        plan meets the hard commands; backend ``"colgen"``, formulation
+        ``"routes"``; figures recomputed from the routes.  As for the exact
+        MILP, ``objective`` leaves the soft constraints' penalties out (they
+        are in ``violated``) and ``bound`` bounds the objective plus them.
+        The message names the phase that stopped the proof, if any.
 
     Raises
     ------
+    tasking.constraints.UnsupportedConstraintError
+        For a precedence or a constraint object without route rules.
     UnsupportedCommandError
-        For hard commands (use ``Planner("circuit", "cpsat")``).
+        For a hard group (use ``Planner("circuit", "cpsat")``).
     ValueError
         More than 62 tasks, or a non-positive ``time_limit``.
     """
@@ -97,35 +182,43 @@ def colgen_plan(
         raise ValueError(f"time_limit must be a number > 0 or None, got {time_limit!r}")
     t0 = clock()
     prep = Planner().prepare(instance, commands)
-    if prep.directives.constraints:
-        from tasking.constraints import Precede, UnsupportedConstraintError, methods_for
-
-        c = prep.directives.constraints[0]
-        why = (
-            " (a precedence couples the schedules of different robots;"
-            " the route method prices each route alone)"
-            if isinstance(c, Precede)
-            else " (the route method models no constraint object yet)"
-        )
-        raise UnsupportedConstraintError(c.label, "colgen", [m for m in methods_for(c) if m != "colgen"], why)
-    if prep.requirements:
-        labels = sorted({req.label for req in prep.requirements})
-        raise UnsupportedCommandError(
-            f"the routes method does not model hard commands ({', '.join(labels)}); "
-            "use Planner('circuit', 'cpsat') or Planner('exact', 'highs')"
-        )
     inst = prep.instance
+    rules = route_rules(prep.directives, prep.requirements, inst)
     p = inst.horizon if horizon is None else horizon
     if len(inst.tasks) > MAX_TASKS:
         raise ValueError(f"the routes method handles at most {MAX_TASKS} tasks, got {len(inst.tasks)}")
+    data = inst.arrays(p)
     calls = min(_START_CALLS, 160 * max(1, len(inst.tasks)))  # ample for small instances
-    first = anytime_plan(inst, p, time_limit=1.0, seed=seed, start=start, clock=_CallClock(1.0 / calls))
-    ids = {t.id: j for j, t in enumerate(inst.tasks)}
-    initial = [[ids[t] for t in first.routes.get(r.id, ())] for r in inst.robots]
+    try:
+        # the local search prepares the same instance from the same commands, and honours them all
+        first = anytime_plan(
+            instance, p, commands, time_limit=1.0, seed=seed, start=start, clock=_CallClock(1.0 / calls)
+        )
+        ids = {t.id: j for j, t in enumerate(inst.tasks)}
+        initial = [[ids[t] for t in first.routes.get(r.id, ())] for r in inst.robots]
+    except ValueError:  # the local search found no plan meeting the hard commands
+        initial = []
+    if any(not math.isfinite(route_cost(data, i, r, rules)) for i, r in enumerate(initial)):
+        initial = []  # a start the rules do not accept (tolerances) is only a lost upper bound
     left = None if time_limit is None else max(1e-3, time_limit - (clock() - t0))
-    res = solve_routes(inst.arrays(p), initial=initial, time_limit=left, clock=clock)
-    named = {r.id: tuple(inst.tasks[j].id for j in res.routes[i]) for i, r in enumerate(inst.robots)}
+    res = solve_routes(data, initial=initial, rules=rules, time_limit=left, clock=clock)
     stats = res.stats
+    if not res.feasible:
+        return Plan(
+            Status.INFEASIBLE,
+            {r.id: () for r in inst.robots},
+            horizon=p,
+            formulation="routes",
+            backend="colgen",
+            bound=math.inf,
+            solve_seconds=clock() - t0,
+            lapsed=prep.directives.lapsed,
+            message=(
+                "proven infeasible: no plan meets the hard commands "
+                f"({stats['enumerated']} routes enumerated)"
+            ),
+        )
+    named = {r.id: tuple(inst.tasks[j].id for j in res.routes[i]) for i, r in enumerate(inst.robots)}
     if res.proven:
         msg = (
             f"proven optimal: {stats['columns']} columns, {stats['iterations']} LP rounds, "
@@ -146,4 +239,22 @@ def colgen_plan(
         bound=float("nan") if res.bound is None else res.bound,
         message=msg,
     )
-    return replace(plan, lapsed=prep.directives.lapsed)
+    violated = _violated(prep.directives, inst, named, p)
+    if violated:  # the gap compares the bound with the objective plus the soft penalties, as it bounds
+        value = res.objective
+        plan = replace(plan, gap=relative_gap(value, plan.bound))
+    return replace(plan, lapsed=prep.directives.lapsed, violated=violated)
+
+
+def _violated(
+    directives: Directives, instance: Instance, routes: Mapping[str, Sequence[str]], horizon: int
+) -> tuple[tuple[str, float], ...]:
+    """Soft constraint objects the plan violates, with the amount."""
+    soft = [c for c in directives.constraints if not c.hard]
+    if not soft:
+        return ()
+    from tasking.plan import evaluate
+
+    ev = evaluate(instance, routes, horizon)
+    out = ((c.label, float(c.violation(instance, routes, ev))) for c in soft)
+    return tuple((lab, v) for lab, v in out if v > 1e-9)

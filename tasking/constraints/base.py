@@ -15,6 +15,8 @@ method                    what it is for                                        
                           objects: MILP rows (exact) and CP-SAT rows (circuit)       ``circuit``
 ``schedule_precedences``  ``(before, after, lag)`` couplings the schedule waits for  (schedule)
 ``route_ok``              a single route is acceptable (route-decomposable kinds)    ``route``
+``route_rules``           index-level route rules (column generation's pricing and   ``routes``
+                          master rows, :mod:`formulations.routes`)
 ``lapse``                 why the constraint no longer applies (tasks done)          --
 ========================  =========================================================  ===========
 
@@ -57,13 +59,15 @@ METHOD_FORMS: dict[str, str] = {
     "circuit": "circuit",
     "lns": "check",
     "portfolio": "check",
+    "colgen": "routes",
 }
 """The form of a constraint each planning method reads (formulation names for the model-based ones).
 
 The ``thesis`` formulation takes the thesis's commands only (its index has
 no scheduled-task or move quantities: a constraint object is refused when
-the model is built), and colgen refuses every constraint object; the
-``route`` form (:meth:`Constraint.route_ok`) is read by the LNS.
+the model is built); the ``route`` form (:meth:`Constraint.route_ok`) is
+read by the LNS, the ``routes`` form (:meth:`Constraint.route_rules`) by
+column generation.
 """
 
 
@@ -202,6 +206,10 @@ class Constraint(Command):
         """Whether one robot's route is acceptable; ``None``: no route-level form."""
         return None
 
+    def route_rules(self, instance: Instance) -> Sequence[Any]:
+        """Index-level :class:`formulations.routes.RouteRule` objects (column generation's form)."""
+        raise UnsupportedConstraintError(self.label, "colgen", methods_for(self))
+
     def instant(self, instance: Instance, costs: Any) -> Any:
         """Its one-task-per-robot meaning: an ``(n, m)`` array added to the instantaneous costs.
 
@@ -212,7 +220,7 @@ class Constraint(Command):
         return None
 
     def forms(self) -> frozenset[str]:
-        """The forms this class provides (``check``, ``milp``, ``circuit``, ``route``).
+        """The forms this class provides (``check``, ``milp``, ``circuit``, ``route``, ``routes``).
 
         ``milp`` and ``circuit`` are claimed when :meth:`requirements` is
         overridden; the planner still checks that each requirement it returns
@@ -224,6 +232,8 @@ class Constraint(Command):
             out |= {"milp", "circuit"}
         if cls.route_ok is not Constraint.route_ok:
             out.add("route")
+        if cls.route_rules is not Constraint.route_rules:
+            out.add("routes")
         return frozenset(out)
 
     def describe(self) -> str:

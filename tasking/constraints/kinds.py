@@ -209,6 +209,12 @@ class SameRobot(Constraint):
         live = tuple(instance.task_index(t) for t in _live(instance, self.tasks))
         return [SameRobotReq(label=self.label, tasks=live, slack=self.slack)]
 
+    def route_rules(self, instance: Instance) -> Sequence[Any]:
+        from formulations.routes import SameRouteRule
+
+        live = tuple(instance.task_index(t) for t in _live(instance, self.tasks))
+        return [SameRouteRule(label=self.label, tasks=live, slack=self.slack)]
+
 
 @dataclass(frozen=True)
 class DifferentRobots(Constraint):
@@ -261,6 +267,12 @@ class DifferentRobots(Constraint):
 
         live = tuple(instance.task_index(t) for t in _live(instance, self.tasks))
         return [DifferentRobotsReq(label=self.label, tasks=live, slack=self.slack)]
+
+    def route_rules(self, instance: Instance) -> Sequence[Any]:
+        from formulations.routes import OnePerRouteRule
+
+        live = tuple(instance.task_index(t) for t in _live(instance, self.tasks))
+        return [OnePerRouteRule(label=self.label, tasks=live, slack=self.slack)]
 
     def route_ok(self, instance: Instance, robot: str, route: Sequence[str]) -> bool | None:
         mine = set(self.tasks)
@@ -352,6 +364,20 @@ class RouteLimit(Constraint):
         robots = tuple(instance.robot_index(r) for r in self._robots(instance))
         return [
             RouteLimitReq(
+                label=self.label,
+                robots=robots,
+                max_cost=self.max_cost,
+                max_time=self.max_time,
+                slack=self.slack,
+            )
+        ]
+
+    def route_rules(self, instance: Instance) -> Sequence[Any]:
+        from formulations.routes import RouteLimitRule
+
+        robots = tuple(instance.robot_index(r) for r in self._robots(instance))
+        return [
+            RouteLimitRule(
                 label=self.label,
                 robots=robots,
                 max_cost=self.max_cost,
