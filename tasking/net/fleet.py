@@ -131,6 +131,7 @@ class RobotLink:
     route: tuple[str, ...] = ()
     plan_tasks: list[dict[str, Any]] = field(default_factory=list)
     plan_pending: bool = False
+    ack_due: bool = False
     plan_sent: float = -math.inf
     applied_plan: int = 0
     policies_version: int | None = None
@@ -367,7 +368,8 @@ class SupervisorLink:
         self._stop = threading.Event()
         self.bytes_in = 0
         self.messages_in = 0
-        self.session = uuid.uuid4().hex[:12]  # robots say hello again to a new supervisor
+        self.session = uuid.uuid4().hex[:12]
+        self._outgoing: list[tuple[str, bytes]] = []  # robots say hello again to a new supervisor
 
     @property
     def lost_after(self) -> float:
@@ -458,9 +460,7 @@ class SupervisorLink:
             self.fleet.queue_reset(link.robot)
         link.event_inc = inc
         link.expected.setdefault(inc, 1)
-        self._ack(link)
-        if self.policies is not None:
-            self._send_policies(link)
+        self._ack(link)  # the next tick answers, with the policies the robot does not run yet
 
     def _event(self, link: RobotLink, env: Envelope) -> None:
         if link.event_inc is None or env.inc != link.event_inc:
@@ -515,10 +515,23 @@ class SupervisorLink:
     def _send(self, robot: str, kind: str, body: Mapping[str, Any], seq: int = 0) -> None:
         key = robot_key(self.mission, robot, kind)
         env = Envelope(self.mission, robot, kind, seq, body, "", _time.time())
-        self.transport.publish(key, encode(env, key, self._secrets.get(robot)))
+        self._outgoing.append((key, encode(env, key, self._secrets.get(robot))))
+
+    def _deliver(self) -> None:
+        """Publish what was queued under the lock (never publish while holding it)."""
+        with self._lock:
+            out, self._outgoing = self._outgoing, []
+        for key, data in out:
+            self.transport.publish(key, data)
 
     def _ack(self, link: RobotLink) -> None:
+        # sent by the next tick, one cumulative ack for everything received meanwhile: nothing is
+        # published from the transport's receiving thread (Zenoh callbacks must not block)
+        link.ack_due = True
+
+    def _send_ack(self, link: RobotLink) -> None:
         inc = link.event_inc
+        link.ack_due = False
         if inc is not None:
             self._send(link.robot, "ack", {"inc": inc, "upto": link.expected[inc] - 1})
 
@@ -531,6 +544,7 @@ class SupervisorLink:
             link.plan_tasks = [task_to_dict(t) for t in tasks]
             link.plan_pending = True
             self._send_plan(link)
+        self._deliver()
 
     def _send_plan(self, link: RobotLink) -> None:
         body = {"seq": link.plan_seq, "route": list(link.route), "tasks": link.plan_tasks}
@@ -544,6 +558,7 @@ class SupervisorLink:
             for link in self.robots.values():
                 if link.session is not None:
                     self._send_policies(link)
+        self._deliver()
 
     def _send_policies(self, link: RobotLink) -> None:
         assert self.policies is not None
@@ -581,6 +596,8 @@ class SupervisorLink:
         now = self.wall()
         with self._lock:
             for link in self.robots.values():
+                if link.ack_due:
+                    self._send_ack(link)
                 if link.session is None:
                     continue
                 if link.plan_pending and now - link.plan_sent >= self.resend_after:
@@ -592,6 +609,7 @@ class SupervisorLink:
                     and now - link.policies_sent >= self.resend_after
                 ):
                     self._send_policies(link)
+        self._deliver()
 
     def start(self, period: float = 0.1) -> None:
         """Call :meth:`tick` every ``period`` wall seconds in a thread of its own."""

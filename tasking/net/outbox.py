@@ -1,6 +1,7 @@
 """The robot's outbox: events committed on the robot, kept in SQLite until the supervisor acknowledges them.
 
-An event is *committed* when it is appended here (before it is published);
+An event is *committed* when it is appended here (before it is published;
+the events of one agent step are committed in one transaction);
 it stays until an acknowledgement covers its sequence number.  The outbox
 also keeps the robot's incarnation and its next sequence number, so a robot
 restarted on the same file resends what was not acknowledged and goes on
@@ -38,6 +39,11 @@ class Outbox:
         self.path = None if path is None else Path(path)
         try:
             self._db = sqlite3.connect(":memory:" if path is None else str(path), check_same_thread=False)
+            if path is not None:
+                # WAL, synced at checkpoints: a killed process loses nothing committed; a power cut
+                # may lose the last transactions
+                self._db.execute("PRAGMA journal_mode=WAL")
+                self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.executescript(_SCHEMA)
         except sqlite3.Error as exc:
             raise NetError("outbox", f"cannot open {path}: {exc}") from None
@@ -64,12 +70,19 @@ class Outbox:
 
     def commit(self, payload: str) -> int:
         """Store one event's JSON; its sequence number (1, 2, ... without gaps)."""
+        return self.commit_many([payload])[0]
+
+    def commit_many(self, payloads: list[str]) -> list[int]:
+        """Store events' JSON in one transaction; their sequence numbers."""
         with self._lock:
-            seq = int(self._get("next_seq") or "1")
-            self._db.execute("INSERT INTO outbox (seq, payload) VALUES (?, ?)", (seq, payload))
-            self._set("next_seq", str(seq + 1))
+            first = int(self._get("next_seq") or "1")
+            seqs = list(range(first, first + len(payloads)))
+            self._db.executemany(
+                "INSERT INTO outbox (seq, payload) VALUES (?, ?)", zip(seqs, payloads, strict=True)
+            )
+            self._set("next_seq", str(first + len(payloads)))
             self._db.commit()
-            return seq
+            return seqs
 
     def acknowledge(self, upto: int) -> int:
         """Drop every event with a sequence number <= ``upto``; how many were dropped."""

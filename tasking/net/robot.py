@@ -32,6 +32,7 @@ hands it the route to drive (task ids in order, with their definitions).
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import threading
@@ -292,6 +293,10 @@ class RobotAgent:
         self._seq = {"hello": 0, "state": 0, "signOfLife": 0, "queries": 0}
         self._lock = threading.Lock()
         self._inbox: list[Envelope] = []
+        self._to_send: list[dict[str, Any]] = []
+        self.window = 512  # most events in flight without an acknowledgement
+        self._in_flight = 0  # highest sequence number published since the last go-back
+        self._published = 0  # highest ever published (for the byte counts)
         self._clock: tuple[float, float, float] | None = None  # (mission time, speed, local wall)
         self._engine: Engine | None = None
         self.time = 0.0
@@ -352,19 +357,23 @@ class RobotAgent:
             self.suppressed += 1
             return
         tagged = ev if tags == ev.tags else ev.with_tags(tags)
-        body = event_to_dict(tagged)
-        import json
+        self._to_send.append(event_to_dict(tagged))
 
-        seq = self.outbox.commit(json.dumps(body, separators=(",", ":"), allow_nan=False))
-        self.sent_events += 1
-        self.sent_bytes += self._publish("events", body, seq=seq, inc=self.outbox.incarnation)
-        self._last_resend = self.wall()
+    def _flush(self) -> None:
+        """Commit the events that passed (one transaction), then publish them."""
+        if not self._to_send:
+            return
+        bodies, self._to_send = self._to_send, []
+        payloads = [json.dumps(b, separators=(",", ":"), allow_nan=False) for b in bodies]
+        self.outbox.commit_many(payloads)
+        self._send_window(self.wall())
 
     def emit(self, event: Event) -> None:
         """An event from outside the source (e.g. diagnostics): through the operators and policies."""
         if self._engine is None:
             self._engine = Engine(self.rules.operators, start=self.time, sink=self._sink)
         self._engine.push(replace(event, time=max(event.time, self._engine.clock)))
+        self._flush()
 
     # ------------------------------------------------------------------ the loop
 
@@ -406,6 +415,7 @@ class RobotAgent:
                     self._changed = True
                 self._engine.push(replace(ev, time=max(ev.time, self._engine.clock)))
             self._engine.advance(max(t, self._engine.clock))
+            self._flush()
             self.time = t
             report = self.source.report()
             while self._next_sol <= t and not report.get("lost"):
@@ -413,13 +423,31 @@ class RobotAgent:
                 self._next_sol = (math.floor(t / self.sol_period) + 1) * self.sol_period
         if self._changed or now - self._last_state >= self.state_period:
             self.publish_state()
-        pending = self.outbox.pending(limit=256)
-        if pending and now - self._last_resend >= self.resend_after:
-            import json
+        self._send_window(now)
 
-            for seq, payload in pending:
-                self._publish("events", json.loads(payload), seq=seq, inc=self.outbox.incarnation)
+    def _send_window(self, now: float) -> None:
+        """Publish committed events not yet in flight, at most ``window`` unacknowledged ones.
+
+        Without progress (no acknowledgement) for ``resend_after`` seconds, everything in the window
+        is sent again from the oldest (go-back-N: the supervisor takes only the next number).
+        """
+        pending = self.outbox.pending(limit=self.window)
+        if not pending:
+            self._in_flight = 0
+            return
+        first = pending[0][0]
+        if self._in_flight < first or now - self._last_resend >= self.resend_after:
+            self._in_flight = first - 1  # nothing in flight, or no progress: (re)send the window
             self._last_resend = now
+        for seq, payload in pending:
+            if seq <= self._in_flight:
+                continue
+            size = self._publish("events", json.loads(payload), seq=seq, inc=self.outbox.incarnation)
+            if seq > self._published:
+                self._published = seq
+                self.sent_events += 1
+                self.sent_bytes += size
+            self._in_flight = seq
 
     def publish_state(self) -> None:
         """Send the state now."""
