@@ -1,7 +1,8 @@
 """Supervised multi-robot task allocation.
 
 The public API: build an :class:`Instance` (or :func:`load_instance`), plan it
-with :func:`solve` or a :class:`Planner`, check the plan with
+with :func:`solve` (any registered method, or ``auto``) or a
+:class:`MethodPlanner`/:class:`Planner`, check the plan with
 :func:`validate`, and run the rolling horizon with :func:`run_mission`.
 Nothing is imported from a solver package until a solve needs it.
 """
@@ -30,7 +31,8 @@ from tasking.instance import Instance, InstanceError, Robot, Task
 from tasking.io import instance_from_dict, instance_to_dict, load_instance, save_instance
 from tasking.mission import MissionResult, MissionStep, run_mission
 from tasking.plan import Evaluation, ModelStats, Plan, Status, evaluate, validate
-from tasking.planner import Planner, solve
+from tasking.planner import Planner
+from tasking.planning import MethodPlanner, solve
 
 __all__ = [
     "AddTask",
@@ -55,6 +57,7 @@ __all__ = [
     "InstanceError",
     "MissionResult",
     "MissionStep",
+    "MethodPlanner",
     "ModelStats",
     "Plan",
     "Planner",

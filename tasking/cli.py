@@ -24,6 +24,8 @@ from tasking.io import load_instance
 from tasking.peers import PEERS
 from tasking.plan import Plan, Status
 from tasking.planner import POLICIES, Planner
+from tasking.planning import METHODS, MethodPlanner, MethodUnavailableError, method_name
+from tasking.planning import solve as plan_solve
 
 __all__ = ["main"]
 
@@ -63,14 +65,28 @@ def _horizons(text: str) -> list[int]:
     return out
 
 
-def _add_solver_args(p: argparse.ArgumentParser) -> None:
+def _method(text: str) -> str:
+    if text != "auto" and text not in METHODS:
+        choices = ", ".join(METHODS)
+        raise argparse.ArgumentTypeError(f"unknown method {text!r}; choose auto or one of {choices}")
+    return text
+
+
+def _add_solver_args(p: argparse.ArgumentParser, default_method: str) -> None:
+    p.add_argument(
+        "--method",
+        type=_method,
+        default=None,
+        metavar="NAME",
+        help=f"planning method: auto or a registered one ({', '.join(METHODS)}); default {default_method}",
+    )
     p.add_argument(
         "--formulation",
         default=None,
         choices=FORMULATION_NAMES,
-        help="formulation (default: exact; circuit for --backend cpsat)",
+        help="alias: --formulation F --backend B is --method F/B (default exact; circuit on cpsat)",
     )
-    p.add_argument("--backend", default="highs", choices=sorted(BACKENDS), help="solver backend")
+    p.add_argument("--backend", default=None, choices=sorted(BACKENDS), help="backend (see --formulation)")
     p.add_argument(
         "--time-limit",
         type=_positive_float,
@@ -143,7 +159,7 @@ def _parser() -> _Parser:
         metavar="PATH",
         help="also write the MILP to PATH (.mps or .lp)",
     )
-    _add_solver_args(s)
+    _add_solver_args(s, "auto")
 
     st = sub.add_parser("stats", help="model size per horizon (Table 7.1/7.2 style)")
     st.add_argument("instance", type=Path)
@@ -153,7 +169,7 @@ def _parser() -> _Parser:
     st.add_argument("--json", action="store_true")
 
     an = sub.add_parser(
-        "anytime", help="plan a large instance with the anytime heuristic, the portfolio or a peer"
+        "anytime", help="alias of solve --method portfolio|lns|colgen|ortools|pyvrp (10 s by default)"
     )
     an.add_argument("instance", type=Path)
     an.add_argument(
@@ -190,7 +206,7 @@ def _parser() -> _Parser:
         help="execute only the first K tasks of each plan (receding horizon)",
     )
     mi.add_argument("--commands", type=Path, default=None, metavar="FILE")
-    _add_solver_args(mi)
+    _add_solver_args(mi, "exact/highs")
     from tasking import assign_cli, sim_cli
     from tasking.events import cli as events_cli
 
@@ -237,10 +253,22 @@ def _options(args: argparse.Namespace, *, stats: bool = True) -> SolveOptions:
         raise _InputError(str(exc)) from None
 
 
-def _planner(args: argparse.Namespace, *, stats: bool = True) -> Planner:
+def _method_of(args: argparse.Namespace, default: str) -> str:
+    """The method the options name: --method, or its alias --formulation/--backend, or ``default``."""
+    legacy = args.formulation is not None or args.backend is not None
+    if args.method is not None and legacy:
+        raise _InputError("--method: give --method or --formulation/--backend, not both")
+    return args.method or (method_name(args.formulation, args.backend) if legacy else default)
+
+
+def _planner(args: argparse.Namespace) -> MethodPlanner:
     try:
-        return Planner(args.formulation, args.backend, _options(args, stats=stats), args.on_infeasible)
-    except BackendUnavailableError as exc:
+        return MethodPlanner.from_options(
+            options=_options(args, stats=False),
+            on_infeasible=args.on_infeasible,
+            method=_method_of(args, "exact/highs"),
+        )
+    except (BackendUnavailableError, MethodUnavailableError) as exc:
         raise _InputError(str(exc)) from None
 
 
@@ -253,6 +281,8 @@ def _print_plan(plan: Plan, inst: Instance) -> None:
     print(
         f"status {plan.status.value} ({plan.message}); formulation {plan.formulation}, backend {plan.backend}"
     )
+    if plan.method:
+        print(f"method {plan.method}: {plan.reason}")
     print(f"objective {_fmt(plan.objective)}  bound {_fmt(plan.bound)}  gap {_fmt(plan.gap)}")
     for rid, route in plan.routes.items():
         times = ", ".join(f"{t}@{plan.completion_times[t]:.4g}" for t in route)
@@ -290,17 +320,19 @@ def _exit_code(status: Status) -> int:
 def _cmd_solve(args: argparse.Namespace) -> int:
     inst = _load(args.instance)
     commands = _commands(args.commands)
-    planner = _planner(args)
+    method = _method_of(args, "auto")
+    legacy = args.formulation is not None or args.backend is not None
     try:
-        planner.prepare(inst, commands)
+        Planner().prepare(inst, commands)
     except CommandError as exc:
         raise _InputError(f"--commands {args.commands}: {exc}") from None
-    if args.write_model is not None:
+    if args.write_model is not None:  # the named MILP method's model, else exact's
         from tasking.backends.highs import write_model
 
+        form, _, back = method.partition("/") if "/" in method else ("exact", "", "highs")
         try:
-            write_model(planner.build(inst, args.horizon, commands), args.write_model)
-        except (OSError, ValueError) as exc:
+            write_model(Planner(form, back).build(inst, args.horizon, commands), args.write_model)
+        except (OSError, ValueError, BackendUnavailableError) as exc:
             raise _InputError(f"--write-model: {exc}") from None
     from tasking.supervise import build_watch
 
@@ -317,7 +349,17 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise _InputError(str(exc)) from None
     try:
-        plan = planner.solve(inst, args.horizon, commands, callback=watch)
+        plan = plan_solve(
+            inst,
+            args.horizon,
+            commands,
+            method=method,
+            options=_options(args, stats=legacy),  # presolved sizes as before when a MILP is named
+            on_infeasible=args.on_infeasible,
+            callback=watch,
+        )
+    except MethodUnavailableError as exc:
+        raise _InputError(f"--method {method}: {exc}") from None
     finally:
         cleanup()
     if args.json:
@@ -335,22 +377,22 @@ def _cmd_anytime(args: argparse.Namespace) -> int:
     except CommandError as exc:
         raise _InputError(f"--commands {args.commands}: {exc}") from None
     untranslated: tuple[str, ...] = ()
-    if args.method in ("lns", "portfolio"):
-        from tasking.local_search import UnsupportedCommandError, anytime_plan
-        from tasking.portfolio import portfolio_plan
+    if args.method in ("lns", "portfolio", "colgen"):  # an alias of solve --method
+        from tasking.local_search import UnsupportedCommandError
 
-        solve = anytime_plan if args.method == "lns" else portfolio_plan
         try:
-            plan = solve(inst, args.horizon, commands, time_limit=args.time_limit, seed=args.seed)
+            plan = plan_solve(
+                inst, args.horizon, commands, method=args.method, time_limit=args.time_limit, seed=args.seed
+            )
         except UnsupportedCommandError as exc:
-            raise _InputError(f"--method {args.method}: {exc}, or --method ortools") from None
-    elif args.method == "colgen":
-        from tasking.colgen import colgen_plan
-
-        try:
-            plan = colgen_plan(inst, args.horizon, commands, time_limit=args.time_limit, seed=args.seed)
-        except ValueError as exc:  # hard commands (UnsupportedCommandError) or too many tasks
-            raise _InputError(f"--method colgen: {exc}") from None
+            other = (
+                "or tasking solve --method circuit/cpsat"
+                if args.method == "colgen"
+                else "or --method ortools"
+            )
+            raise _InputError(f"--method {args.method}: {exc}, {other}") from None
+        except ValueError as exc:  # constraint objects, or too many tasks for colgen
+            raise _InputError(f"--method {args.method}: {exc}") from None
     else:
         from tasking.peers import peer_available, solve_peer
 
@@ -420,7 +462,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 
     inst = _load(args.instance)
     commands = _commands(args.commands)
-    planner = _planner(args, stats=False)
+    planner = _planner(args)
     try:
         planner.prepare(inst, commands)
         res = run_mission(inst, planner, horizon=args.horizon, commit=args.commit, commands=commands)

@@ -20,7 +20,7 @@ from tasking.commands import Command
 from tasking.heuristics import greedy_plan
 from tasking.instance import Instance
 from tasking.plan import Plan, evaluate
-from tasking.planner import Planner
+from tasking.planning import MethodPlanner, PlannerLike
 
 __all__ = ["MissionResult", "MissionStep", "run_mission", "sink_missed_deadlines"]
 
@@ -152,7 +152,7 @@ def sink_missed_deadlines(instance: Instance) -> Instance:
 
 def run_mission(
     instance: Instance,
-    planner: Planner | None = None,
+    planner: PlannerLike | None = None,
     *,
     horizon: int | None = None,
     commit: int | None = None,
@@ -168,8 +168,10 @@ def run_mission(
     ----------
     instance : Instance
         The mission at its start.
-    planner : Planner, optional
-        Formulation, backend and options (default: exact on HiGHS).
+    planner : PlannerLike, optional
+        A :class:`tasking.planning.MethodPlanner` (any registered method, or
+        ``auto``) or a :class:`tasking.planner.Planner` (default: exact on
+        HiGHS through :func:`tasking.planning.solve`).
     horizon : int, optional
         Planning horizon p (default ``instance.horizon``).
     commit : int, optional
@@ -196,7 +198,7 @@ def run_mission(
         raise ValueError(f"commit must be >= 1, got {commit}")
     if start not in ("previous", "greedy", "none"):
         raise ValueError(f"start must be 'previous', 'greedy' or 'none', got {start!r}")
-    planner = planner or Planner()
+    planner = planner or MethodPlanner()
     p = instance.horizon if horizon is None else horizon
     log = commands if isinstance(commands, CommandLog) else CommandLog(tuple(commands or ()))
     edited = log.apply_edits(instance)

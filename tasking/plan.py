@@ -56,6 +56,10 @@ Precedence = tuple[str, str, float]
 """``(before, after, lag)``: task ids and the least time from one completion to the other."""
 
 
+OPTIMAL_GAP = 1e-6
+"""Largest :func:`relative_gap` a plan reported as ``optimal`` may have (else it is ``feasible``)."""
+
+
 def relative_gap(objective: float, bound: float) -> float:
     """``|objective - bound| / max(1, |objective|)`` (``nan`` if either is unknown)."""
     if not (math.isfinite(objective) and math.isfinite(bound)):
@@ -289,6 +293,10 @@ class Plan:
     precedences : tuple of (before, after, lag)
         The completion-time couplings the plan was scheduled with (supervisor
         ``precede`` commands); :func:`validate` recomputes with them.
+    method, reason : str
+        The planning method that produced the plan (:mod:`tasking.planning`,
+        e.g. ``circuit/cpsat``) and why it was chosen; empty when a method's
+        function was called directly.
     """
 
     status: Status
@@ -314,6 +322,14 @@ class Plan:
     violated: tuple[tuple[str, float], ...] = ()
     lapsed: tuple[str, ...] = ()
     precedences: tuple[Precedence, ...] = ()
+    method: str = ""
+    reason: str = ""
+
+    def __post_init__(self) -> None:
+        # a proof of optimality leaves no gap: figures that disagree (a solver's tolerance, an
+        # objective beyond its precision) make the plan feasible, never optimal with a gap
+        if self.status is Status.OPTIMAL and self.gap > OPTIMAL_GAP:
+            object.__setattr__(self, "status", Status.FEASIBLE)
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready dictionary (``inf``/``nan`` become ``None``)."""
@@ -353,6 +369,8 @@ class Plan:
             "violated": [{"command": c, "amount": v} for c, v in self.violated],
             "lapsed": list(self.lapsed),
             "message": self.message,
+            "method": self.method,
+            "reason": self.reason,
         }
 
 

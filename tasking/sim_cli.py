@@ -98,7 +98,7 @@ def _extra_input(path: Path) -> tuple[list[Command], Any]:
 def run(args: argparse.Namespace) -> int:
     """Execute ``tasking sim``; returns the exit code (0 ok, 3 stalled with tasks left)."""
     from tasking.backends import SolveOptions
-    from tasking.planner import Planner
+    from tasking.planning import MethodPlanner
     from tasking.sim import load_scenario, run_sim
 
     sc = load_scenario(args.scenario)
@@ -126,10 +126,8 @@ def run(args: argparse.Namespace) -> int:
     )
     if use_milp:
         limit = args.time_limit if args.time_limit is not None else spec.time_limit
-        planner = Planner(
-            formulation=args.formulation or spec.formulation,
-            backend=args.backend or spec.backend,
-            options=SolveOptions(time_limit=limit),
+        planner = MethodPlanner.from_options(
+            args.formulation or spec.formulation, args.backend or spec.backend, SolveOptions(time_limit=limit)
         )
         sync = spec.sync if args.sync is None else args.sync
         res = run_sim(sc.world, planner=planner, horizon=args.horizon or spec.horizon, sync=sync, **common)

@@ -37,7 +37,9 @@ def test_solve_json_has_the_documented_keys(capsys):
     assert data["objective"] == pytest.approx(-29.0)
     assert data["routes"] == {"a": ["t3", "t4"], "b": ["t1", "t2"]}
     assert set(data["model"]) >= {"rows", "cols", "nnz"}
-    assert data["formulation"] == "exact" and data["backend"] == "highs"
+    # the default method is auto: CP-SAT on the circuit model for a small instance without time windows
+    assert data["method"] == "circuit/cpsat" and data["reason"].startswith("auto (small)")
+    assert data["formulation"] == "circuit" and data["backend"] == "cpsat"
 
 
 def test_solve_json_plan_validates(capsys):

@@ -22,7 +22,7 @@ from tasking import load_instance, solve
 from tasking.backends import available_backends
 from tasking.cli import main
 from tasking.io import save_instance
-from tasking.plan import ModelStats, evaluate
+from tasking.plan import ModelStats, Plan, Status, evaluate
 from tasking.planner import Planner
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -128,16 +128,26 @@ def test_supervise_with_nobody_answering_continues_to_the_optimum():
 # --------------------------------------------------------------------------- exit code 3 and 2
 
 
-def test_solve_without_a_plan_exits_3(capsys):
-    # 1 ms is far too short for HiGHS to find any plan of the p = 9 two-rooms model
-    code, data = run_json(capsys, "solve", ROOMS, "--horizon", "9", "--time-limit", "0.001")
-    assert code == 3 and data["status"] == "no_solution"
-    assert data["objective"] is None and all(r == [] for r in data["routes"].values())
+def test_solve_at_a_tiny_limit_still_returns_a_valid_plan(capsys):
+    # 1 ms is far too short for HiGHS to find a plan of the p = 9 two-rooms model by itself: it starts
+    # from the greedy plan (issue 15: always a plan), so the limit leaves it with that incumbent
+    code, data = run_json(
+        capsys, "solve", ROOMS, "--horizon", "9", "--time-limit", "0.001", "--method", "exact/highs"
+    )
+    assert code == 0 and data["status"] in ("feasible", "optimal") and data["method"]
+    plan = Plan(
+        status=Status(data["status"]),
+        routes={r: tuple(ts) for r, ts in data["routes"].items()},
+        horizon=data["horizon"],
+        objective=data["objective"],
+    )
+    assert not evaluate(load_instance(ROOMS), plan.routes, 9).violations
+    assert any(data["routes"].values())
 
 
-def test_mission_without_a_plan_exits_3(capsys):
+def test_mission_at_a_tiny_limit_still_plans_every_step(capsys):
     code, data = run_json(capsys, "mission", ROOMS, "--horizon", "9", "--time-limit", "0.001")
-    assert code == 3 and data["status"] == "no_solution"
+    assert code == 0 and data["status"] == "complete"
 
 
 def test_mission_with_conflicting_commands_exits_2(capsys, tmp_path):
@@ -258,7 +268,7 @@ def test_evaluation_makespan_is_the_latest_completion():
 
 def test_model_stats_of_a_solved_plan():
     inst = load_instance(TWO)
-    plan = solve(inst)
+    plan = solve(inst, backend="highs")  # the former keywords: presolved sizes as before
     model = Planner().build(inst, inst.horizon)
     assert isinstance(plan.model, ModelStats)
     assert (plan.model.rows, plan.model.cols, plan.model.nnz) == (model.num_rows, model.num_cols, model.nnz)

@@ -74,7 +74,7 @@ def _mission(args: argparse.Namespace) -> Any:
     """The LiveMission the arguments describe (errors name the option)."""
     from tasking.backends import SolveOptions
     from tasking.events import load_policies, load_rules
-    from tasking.planner import Planner
+    from tasking.planning import MethodPlanner
     from tasking.sim import load_scenario
     from tasking.sim.live import LiveMission
 
@@ -106,10 +106,8 @@ def _mission(args: argparse.Namespace) -> Any:
     )
     if use_milp:
         limit = args.time_limit if args.time_limit is not None else spec.time_limit
-        planner = Planner(
-            formulation=args.formulation or spec.formulation,
-            backend=args.backend or spec.backend,
-            options=SolveOptions(time_limit=limit),
+        planner = MethodPlanner.from_options(
+            args.formulation or spec.formulation, args.backend or spec.backend, SolveOptions(time_limit=limit)
         )
         sync = spec.sync if args.sync is None else args.sync
         return LiveMission(

@@ -63,7 +63,8 @@ from tasking.events.policies import PolicyManager, PolicySet
 from tasking.events.tags import TagRegistry
 from tasking.instance import Instance, Task
 from tasking.plan import evaluate
-from tasking.planner import PlanCallback, Planner
+from tasking.planner import PlanCallback
+from tasking.planning.base import PlannerLike
 from tasking.queries.conflicts import QueryConflictResolver
 from tasking.queries.errors import QueryClosedError, QueryError
 from tasking.queries.examples import object_recognition
@@ -194,7 +195,7 @@ class LiveMission:
         world: World,
         *,
         allocator: str | Allocator | None = None,
-        planner: Planner | None = None,
+        planner: PlannerLike | None = None,
         horizon: int | None = None,
         faults: Iterable[Fault] = (),
         config: SimConfig | None = None,

@@ -57,7 +57,8 @@ from tasking.events.event import Event
 from tasking.instance import Instance
 from tasking.mission import sink_missed_deadlines
 from tasking.plan import plan_from_routes, validate
-from tasking.planner import PlanCallback, Planner
+from tasking.planner import PlanCallback
+from tasking.planning.base import PlannerLike
 from tasking.sim.faults import Fault
 from tasking.sim.simulator import Metrics, Simulator
 from tasking.sim.supervisors import Supervisor
@@ -202,7 +203,7 @@ class _Mission:
         sim: Simulator,
         *,
         allocator: Allocator | None,
-        planner: Planner | None,
+        planner: PlannerLike | None,
         horizon: int,
         commands: Sequence[Command],
         supervisors: Sequence[Supervisor],
@@ -515,7 +516,7 @@ def prepare_mission(
     world: World,
     *,
     allocator: str | Allocator | None = None,
-    planner: Planner | None = None,
+    planner: PlannerLike | None = None,
     horizon: int | None = None,
     faults: Iterable[Fault] = (),
     config: SimConfig | None = None,
@@ -581,7 +582,7 @@ def run_sim(
     world: World,
     *,
     allocator: str | Allocator | None = None,
-    planner: Planner | None = None,
+    planner: PlannerLike | None = None,
     horizon: int | None = None,
     faults: Iterable[Fault] = (),
     config: SimConfig | None = None,
