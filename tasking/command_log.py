@@ -289,10 +289,22 @@ class Directives:
 
     def apply(self, instance: Instance) -> Instance:
         """The instance with the soft cost factors and soft deadlines applied."""
-        K = np.array(instance.costs)
-        K *= self.cost_factor[:, None, :]
-        for robots, a, b, f in self.pair_factors:
-            K[robots, a + 1, b] *= f
+        # factors on the shared form (per robot and task, plus sparse moves): no per-robot copy
+        pairs = None
+        if self.pair_factors:
+            idx = [
+                np.broadcast_arrays(np.asarray(r), np.asarray(a) + 1, np.asarray(b))
+                for r, a, b, _ in self.pair_factors
+            ]
+            pairs = (
+                np.concatenate([x[0].ravel() for x in idx]),
+                np.concatenate([x[1].ravel() for x in idx]),
+                np.concatenate([x[2].ravel() for x in idx]),
+                np.concatenate(
+                    [np.full(x[0].size, pf[3]) for x, pf in zip(idx, self.pair_factors, strict=True)]
+                ),
+            )
+        K = instance.costs.scaled(self.cost_factor, pairs)
         tasks = list(instance.tasks)
         for j, t in self.soft_deadlines:
             tasks[j] = replace(tasks[j], t_max=min(tasks[j].t_max, t), t_min=min(tasks[j].t_min, t))
@@ -301,7 +313,7 @@ class Directives:
             instance,
             tasks=tuple(tasks),
             costs=K,
-            times=instance.times if not same_times else np.array(instance.costs),
+            times=instance.times if not same_times else instance.costs,
         )
 
     def requirements(self, instance: Instance | None = None) -> list[Requirement]:
@@ -747,7 +759,7 @@ def _geometric(inst: Instance) -> bool:
     """True when every location is known and the matrices equal the geometric ones."""
     if any(r.location is None for r in inst.robots) or any(t.location is None for t in inst.tasks):
         return False
-    return bool(np.allclose(inst.costs, geometric_costs(inst.robots, inst.tasks)))
+    return bool(inst.costs.allclose(geometric_costs(inst.robots, inst.tasks)))
 
 
 def _add_task(inst: Instance, c: AddTask) -> Instance:

@@ -41,7 +41,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from tasking.instance import Instance, InstanceError, Robot, Task
+from tasking.instance import CostModel, Instance, InstanceError, Robot, Task
 
 __all__ = ["FAMILIES", "default_horizon", "generate"]
 
@@ -111,18 +111,27 @@ def _heterogeneous(rng: np.random.Generator, n: int, m: int) -> Instance:
     tasks = _tasks(task_xy, rng.integers(10, 41, m))
     terrain = rng.choice(3, size=m, p=[0.6, 0.25, 0.15])  # 0 flat, 1 rough, 2 stairs
     robot_xy = np.array([r.location for r in robots], dtype=np.float64)
-    origins = np.concatenate([robot_xy[:, None, :], np.broadcast_to(task_xy, (n, m, 2))], axis=1)
-    dist = np.linalg.norm(origins[:, :, None, :] - task_xy[None, None], axis=-1)  # (n, m+1, m)
+    # one (m, m) matrix per robot kind, one start row per robot (memory kinds * m**2 + n * m)
+    names = sorted({k for k, _ in kinds})
+    type_of = np.array([names.index(k) for k, _ in kinds], dtype=np.int64)
+    kind_speed = np.array([dict(kinds)[k] for k in names])
     speed = np.array([s for _, s in kinds])
-    costs = dist / speed[:, None, None] + 1.0
-    is_ugv = np.array([k == "ugv" for k, _ in kinds])
-    is_uav = np.array([k == "uav" for k, _ in kinds])
+    start = np.linalg.norm(robot_xy[:, None, :] - task_xy[None], axis=-1) / speed[:, None] + 1.0
+    d = np.linalg.norm(task_xy[:, None, :] - task_xy[None], axis=-1)
+    between = d[None] / kind_speed[:, None, None] + 1.0
     rough = terrain == 1
     stairs = terrain == 2
-    costs[np.ix_(is_ugv, np.ones(m + 1, bool), rough)] *= 2.0
-    costs[np.ix_(is_uav, np.ones(m + 1, bool), stairs)] += _STAIRS_LANDING
-    costs[np.ix_(is_ugv, np.ones(m + 1, bool), stairs)] = np.inf
-    costs = np.round(costs, 3)
+    for t, kind in enumerate(names):
+        sel = type_of == t
+        rows = start[sel]
+        for block in (between[t], rows):
+            if kind == "ugv":
+                block[..., rough] *= 2.0
+                block[..., stairs] = np.inf
+            elif kind == "uav":
+                block[..., stairs] += _STAIRS_LANDING
+        start[sel] = rows
+    costs = CostModel.from_parts(type_of, np.round(start, 3), np.round(between, 3))
     return Instance(robots, tasks, costs=costs, times=costs)
 
 

@@ -33,8 +33,7 @@ def greedy_plan(instance: Instance, horizon: int | None = None) -> dict[str, tup
     """
     data = instance.arrays(horizon)
     n, m, p = data.n, data.m, data.horizon
-    K = np.where(data.possible, data.K, np.inf)
-    E = data.E
+    K, E = data.K, data.E  # shared form (CostModel): rows looked up per step, never expanded
     row = np.zeros(n, dtype=np.int64)  # configuration of each robot's route end
     t = np.full(n, data.t_now)
     count = np.zeros(n, dtype=np.int64)
@@ -42,8 +41,9 @@ def greedy_plan(instance: Instance, horizon: int | None = None) -> dict[str, tup
     routes: list[list[int]] = [[] for _ in range(n)]
     ii = np.arange(n)
     while free.any():
-        cost = K[ii, row, :]  # (n, m) cost of appending each task
-        arrive = t[:, None] + np.where(np.isfinite(E[ii, row, :]), E[ii, row, :], np.inf)
+        e_next = E[ii, row, :]
+        cost = np.where(np.isfinite(e_next), K[ii, row, :], np.inf)  # (n, m) cost of appending each task
+        arrive = t[:, None] + np.where(np.isfinite(e_next), e_next, np.inf)
         done = np.maximum(arrive, data.t_min[None, :])
         with np.errstate(invalid="ignore"):  # inf - inf where a task has no deadline and no move
             late = np.where(

@@ -8,11 +8,12 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from formulations.costmodel import CostModel, CostModelError
 from formulations.model import ProblemArrays
 
-__all__ = ["Instance", "InstanceError", "Robot", "Task"]
+__all__ = ["CostModel", "Instance", "InstanceError", "Robot", "Task"]
 
 FloatArray = NDArray[np.float64]
 
@@ -150,51 +151,97 @@ class Task:
         object.__setattr__(self, "location", _location(self.location, f"{name}.location"))
 
 
-def _matrices(
-    value: ArrayLike | Mapping[str, ArrayLike], name: str, robots: tuple[Robot, ...], m: int
-) -> FloatArray:
-    """Normalise a per-robot matrix family to a read-only (n, m+1, m) array."""
+def _matrices(value: Any, name: str, robots: tuple[Robot, ...], m: int) -> CostModel:
+    """Normalise costs or times to a validated :class:`CostModel` (shared per robot class).
+
+    Accepted: a :class:`CostModel`; a mapping robot id -> (m+1) x m matrix or an (n, m+1, m)
+    array (per-robot matrices, identical (m, m) parts shared); or the type-level mapping
+    ``{"start": {robot id: m numbers}, "between": {robot type: m x m matrix}}``.
+    """
     n = len(robots)
-    if isinstance(value, Mapping):
-        ids = [r.id for r in robots]
-        unknown = sorted(set(value) - set(ids))
-        if unknown:
-            raise InstanceError(f"{name}.{unknown[0]}", "names no robot of the instance")
-        missing = [i for i in ids if i not in value]
-        if missing:
-            raise InstanceError(f"{name}.{missing[0]}", "matrix missing for this robot")
-        mats = [_one_matrix(value[rid], f"{name}.{rid}", m) for rid in ids]
-        arr = np.stack(mats) if mats else np.zeros((0, m + 1, m))
-    else:
-        if not isinstance(value, np.ndarray):
-            if isinstance(value, str) or not isinstance(value, Sequence) or len(value) != n:
-                raise InstanceError(name, f"must hold one (m+1) x m matrix per robot ({n} robots)")
-            value = np.stack(
-                [_one_matrix(v, f"{name}.{r.id}", m) for v, r in zip(value, robots, strict=True)]
-            )
-        arr = np.asarray(value, dtype=np.float64)
-        if arr.shape != (n, m + 1, m):
-            raise InstanceError(name, f"shape {arr.shape} is not (n, m+1, m) = {(n, m + 1, m)}")
-        for i, r in enumerate(robots):
-            _check_values(arr[i], f"{name}.{r.id}")
-    arr = np.array(arr, dtype=np.float64)
-    arr.setflags(write=False)
-    return arr
+    try:
+        if isinstance(value, CostModel):
+            if value.shape != (n, m + 1, m):
+                raise InstanceError(name, f"shape {value.shape} is not (n, m+1, m) = {(n, m + 1, m)}")
+            return value
+        if isinstance(value, Mapping) and set(value) == {"start", "between"} and not (
+            {"start", "between"} <= {r.id for r in robots}
+        ):
+            return _type_level(value, name, robots, m)
+        if isinstance(value, Mapping):
+            ids = [r.id for r in robots]
+            unknown = sorted(set(value) - set(ids))
+            if unknown:
+                raise InstanceError(f"{name}.{unknown[0]}", "names no robot of the instance")
+            missing = [i for i in ids if i not in value]
+            if missing:
+                raise InstanceError(f"{name}.{missing[0]}", "matrix missing for this robot")
+            mats = [_one_matrix(value[rid], f"{name}.{rid}", m) for rid in ids]
+            arr = np.stack(mats) if mats else np.zeros((0, m + 1, m))
+        else:
+            if not isinstance(value, np.ndarray):
+                if isinstance(value, str) or not isinstance(value, Sequence) or len(value) != n:
+                    raise InstanceError(name, f"must hold one (m+1) x m matrix per robot ({n} robots)")
+                value = np.stack(
+                    [_one_matrix(v, f"{name}.{r.id}", m) for v, r in zip(value, robots, strict=True)]
+                )
+            arr = np.asarray(value, dtype=np.float64)
+            if arr.shape != (n, m + 1, m):
+                raise InstanceError(name, f"shape {arr.shape} is not (n, m+1, m) = {(n, m + 1, m)}")
+            for i, r in enumerate(robots):
+                _check_values(arr[i], f"{name}.{r.id}")
+        return CostModel.from_dense(arr)
+    except CostModelError as exc:
+        raise InstanceError(f"{name}.{exc.field}", exc.problem) from None
 
 
-def _one_matrix(raw: Any, name: str, m: int) -> FloatArray:
+def _type_level(value: Mapping[str, Any], name: str, robots: tuple[Robot, ...], m: int) -> CostModel:
+    """The type-level form: one start row per robot, one (m, m) matrix per robot type."""
+    start_raw, between_raw = value["start"], value["between"]
+    if not isinstance(start_raw, Mapping):
+        raise InstanceError(f"{name}.start", "must be an object mapping robot id to m numbers")
+    if not isinstance(between_raw, Mapping):
+        raise InstanceError(f"{name}.between", "must be an object mapping robot type to an m x m matrix")
+    ids = {r.id for r in robots}
+    for rid in start_raw:
+        if rid not in ids:
+            raise InstanceError(f"{name}.start.{rid}", "names no robot of the instance")
+    types = sorted({r.type for r in robots})
+    for t in between_raw:
+        if t not in types:
+            raise InstanceError(f"{name}.between.{t}", "names no robot type of the instance")
+    start = np.empty((len(robots), m), dtype=np.float64)
+    for i, r in enumerate(robots):
+        if r.id not in start_raw:
+            raise InstanceError(f"{name}.start.{r.id}", "start row missing for this robot")
+        start[i] = _one_matrix([start_raw[r.id]], f"{name}.start.{r.id}", 0, rows=1, cols=m)[0]
+    between = np.empty((len(types), m, m), dtype=np.float64)
+    for k, t in enumerate(types):
+        if t not in between_raw:
+            raise InstanceError(f"{name}.between.{t}", "matrix missing for this robot type")
+        between[k] = _one_matrix(between_raw[t], f"{name}.between.{t}", 0, rows=m, cols=m)
+    type_of = np.array([types.index(r.type) for r in robots], dtype=np.int64)
+    return CostModel.from_parts(type_of, start, between)
+
+
+def _one_matrix(
+    raw: Any, name: str, m: int, *, rows: int | None = None, cols: int | None = None
+) -> FloatArray:
+    nr = m + 1 if rows is None else rows
+    nc = m if cols is None else cols
     if isinstance(raw, np.ndarray):
         arr = raw.astype(np.float64)
     else:
         if not isinstance(raw, Sequence) or isinstance(raw, str):
             raise InstanceError(name, "must be a list of rows")
-        if len(raw) != m + 1:
-            raise InstanceError(name, f"has {len(raw)} rows, expected m+1 = {m + 1}")
-        arr = np.empty((m + 1, m), dtype=np.float64)
+        if len(raw) != nr:
+            what = f"m+1 = {nr}" if rows is None else str(nr)
+            raise InstanceError(name, f"has {len(raw)} rows, expected {what}")
+        arr = np.empty((nr, nc), dtype=np.float64)
         for a, row in enumerate(raw):
-            if not isinstance(row, Sequence) or isinstance(row, str) or len(row) != m:
+            if not isinstance(row, Sequence) or isinstance(row, str) or len(row) != nc:
                 got = len(row) if isinstance(row, Sequence) and not isinstance(row, str) else row
-                raise InstanceError(f"{name}[{a}]", f"must be a list of m = {m} numbers, got {got!r}")
+                raise InstanceError(f"{name}[{a}]", f"must be a list of m = {nc} numbers, got {got!r}")
             for b, v in enumerate(row):
                 if v is None or v == "inf":
                     arr[a, b] = np.inf
@@ -202,8 +249,8 @@ def _one_matrix(raw: Any, name: str, m: int) -> FloatArray:
                     raise InstanceError(f"{name}[{a}][{b}]", f'must be a number, null or "inf", got {v!r}')
                 else:
                     arr[a, b] = float(v)
-    if arr.shape != (m + 1, m):
-        raise InstanceError(name, f"shape {arr.shape} is not (m+1, m) = {(m + 1, m)}")
+    if arr.shape != (nr, nc):
+        raise InstanceError(name, f"shape {arr.shape} is not {(nr, nc)}")
     _check_values(arr, name)
     return arr
 
@@ -221,13 +268,15 @@ def _check_values(arr: FloatArray, name: str) -> None:
         raise InstanceError(name, "contains -inf")
 
 
-def geometric_costs(robots: Sequence[Robot], tasks: Sequence[Task]) -> FloatArray:
+def geometric_costs(robots: Sequence[Robot], tasks: Sequence[Task]) -> CostModel:
     """Travel time (Euclidean distance / speed) plus the target's service time.
 
     Returns
     -------
-    ndarray, shape (n, m + 1, m)
-        Row 0 starts from the robot's location, row ``j + 1`` from task ``j``.
+    CostModel
+        Dense shape (n, m + 1, m): row 0 starts from the robot's location, row ``j + 1`` from
+        task ``j``.  Robots of one speed share the task-to-task matrix, so memory grows as
+        ``speeds * m**2 + n * m``.
     """
     for r in robots:
         if r.location is None:
@@ -235,24 +284,16 @@ def geometric_costs(robots: Sequence[Robot], tasks: Sequence[Task]) -> FloatArra
     for t in tasks:
         if t.location is None:
             raise InstanceError(f"task {t.id}.location", "needed when no costs are given")
+    speed = np.array([r.speed for r in robots], dtype=np.float64)
     if not tasks:
-        return np.zeros((len(robots), 1, 0), dtype=np.float64)
+        return CostModel(np.unique(speed, return_inverse=True)[1], np.zeros((len(robots), 0)), 0)
     dims = {len(r.location or ()) for r in robots} | {len(t.location or ()) for t in tasks}
     if len(dims) > 1:
         raise InstanceError("location", "robots and tasks mix 2-D and 3-D coordinates")
     task_xy = np.array([t.location for t in tasks], dtype=np.float64).reshape(len(tasks), -1)
     robot_xy = np.array([r.location for r in robots], dtype=np.float64).reshape(len(robots), -1)
     service = np.array([t.service_time for t in tasks], dtype=np.float64)
-    speed = np.array([r.speed for r in robots], dtype=np.float64)
-    origins = np.concatenate(
-        [
-            np.broadcast_to(robot_xy[:, None, :], (len(robots), 1, robot_xy.shape[1])),
-            np.broadcast_to(task_xy[None], (len(robots), *task_xy.shape)),
-        ],
-        axis=1,
-    )
-    dist = np.linalg.norm(origins[:, :, None, :] - task_xy[None, None, :, :], axis=-1)
-    return np.asarray(dist / speed[:, None, None] + service[None, None, :], dtype=np.float64)
+    return CostModel.geometric(robot_xy, speed, task_xy, service)
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,10 +306,13 @@ class Instance:
         The team, ``n >= 1`` robots with unique ids.
     tasks : sequence of Task
         The ``m >= 0`` tasks, unique ids.
-    costs : array (n, m+1, m) or mapping robot id -> (m+1, m) matrix, optional
+    costs : CostModel, array (n, m+1, m), mapping robot id -> (m+1, m) matrix, or type-level mapping, optional
         Cost matrices K^i; row 0 is the robot's current configuration, row
         ``j + 1`` "after task j"; ``inf`` marks an impossible move.  Computed
-        from locations (:func:`geometric_costs`) when omitted.
+        from locations (:func:`geometric_costs`) when omitted.  Stored as a
+        :class:`CostModel`: robots whose (m, m) task-to-task parts are equal
+        share one matrix, so memory grows as ``types * m**2 + n * m``; the type-level
+        mapping is ``{"start": {robot id: [m numbers]}, "between": {robot type: m x m}}``.
     times : same as ``costs``, optional
         Execution-time matrices E^i; default ``costs``.
     t_now : float
@@ -357,8 +401,8 @@ class Instance:
             return NotImplemented
         return (
             self._scalars() == other._scalars()
-            and np.array_equal(self.costs, other.costs)
-            and np.array_equal(self.times, other.times)
+            and self.costs == other.costs
+            and self.times == other.times
         )
 
     def __hash__(self) -> int:
@@ -427,14 +471,11 @@ class Instance:
         for tid in done_set:
             self.task_index(tid)
         keep = np.array([k for k, t in enumerate(self.tasks) if t.id not in done_set], dtype=np.int64)
-        rows = np.empty((self.n, len(keep) + 1), dtype=np.int64)
-        rows[:, 1:] = keep[None, :] + 1
-        rows[:, 0] = 0
+        start = np.zeros(self.n, dtype=np.int64)
         for rid, tid in positions.items():
-            rows[self.robot_index(rid), 0] = self.task_index(tid) + 1
-        idx_i = np.arange(self.n)[:, None, None]
-        K = self.costs[idx_i, rows[:, :, None], keep[None, None, :]]
-        E = self.times[idx_i, rows[:, :, None], keep[None, None, :]]
+            start[self.robot_index(rid)] = self.task_index(tid) + 1
+        K = self.costs.select(keep, start)
+        E = K if self.times is self.costs else self.times.select(keep, start)
         return replace(
             self,
             tasks=tuple(self.tasks[k] for k in keep),

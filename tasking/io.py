@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from tasking.instance import Instance, InstanceError, Robot, Task
+from tasking.instance import CostModel, Instance, InstanceError, Robot, Task
 from tasking.jsonfile import read_json
 
 __all__ = [
@@ -101,7 +101,9 @@ def instance_from_dict(data: Any) -> Instance:
     for key in ("costs", "times"):
         if key in top and top[key] is not None:
             if not isinstance(top[key], Mapping):
-                raise InstanceError(key, "must be an object mapping robot id to a matrix")
+                raise InstanceError(
+                    key, 'must be an object mapping robot id to a matrix, or {"start": ..., "between": ...}'
+                )
             kwargs[key] = top[key]
     if "times" in kwargs and "costs" not in kwargs:
         raise InstanceError("times", "given without costs")
@@ -148,11 +150,26 @@ def instance_to_dict(inst: Instance) -> dict[str, Any]:
         "penalties": {"idle": inst.alpha_idle, "late": inst.alpha_late},
         "robots": robots,
         "tasks": tasks,
-        "costs": {r.id: _matrix_json(inst.costs[i]) for i, r in enumerate(inst.robots)},
+        "costs": _model_json(inst, inst.costs),
     }
-    if inst.times is not inst.costs and not np.array_equal(inst.times, inst.costs):
-        out["times"] = {r.id: _matrix_json(inst.times[i]) for i, r in enumerate(inst.robots)}
+    if inst.times is not inst.costs and inst.times != inst.costs:
+        out["times"] = _model_json(inst, inst.times)
     return out
+
+
+def _model_json(inst: Instance, cm: CostModel) -> dict[str, Any]:
+    """Type-level form when robots of one type share one matrix, else one matrix per robot."""
+    types = sorted({r.type for r in inst.robots})
+    of_type = np.array([types.index(r.type) for r in inst.robots], dtype=np.int64)
+    # classes and robot types correspond one to one
+    pairs = np.unique(np.stack([cm.type_of, of_type]), axis=1)
+    if cm.plain and pairs.shape[1] == len(types) == cm.types:
+        cls_of_type = dict(zip(pairs[1].tolist(), pairs[0].tolist(), strict=True))
+        return {
+            "start": {r.id: _matrix_json(cm.start[i : i + 1])[0] for i, r in enumerate(inst.robots)},
+            "between": {t: _matrix_json(cm.between[cls_of_type[k]]) for k, t in enumerate(types)},
+        }
+    return {r.id: _matrix_json(cm.robot(i)) for i, r in enumerate(inst.robots)}
 
 
 def save_instance(inst: Instance, path: str | Path) -> None:

@@ -78,6 +78,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from formulations.costmodel import CostModel
 from tasking.command_log import CommandLog
 from tasking.commands import Command
 from tasking.instance import Instance
@@ -125,6 +126,121 @@ class _Route:
     end: float  # completion time of the last task (t_now if empty)
 
 
+_DENSE_LIMIT = 4_000_000  # below this many (robot, row, task) elements a dense copy is cheap
+
+
+def _model(x: Any) -> CostModel:
+    return x if isinstance(x, CostModel) else CostModel.from_dense(x)
+
+
+def _median_and_max(K: CostModel | FloatArray) -> tuple[float, float]:
+    """Median and maximum of the finite moves, over every robot (classes weighted by their size)."""
+    if not isinstance(K, CostModel):
+        finite = K[np.isfinite(K)]
+        return (float(np.median(finite)) if finite.size else 1.0, float(finite.max()) if finite.size else 1.0)
+    m = K.m
+    counts = np.bincount(K.type_of, minlength=K.types)
+    vals = np.concatenate([K.start.ravel(), K.between.ravel()])
+    w = np.concatenate([np.ones(K.n * m, dtype=np.int64), np.repeat(counts, m * m)])
+    ok = np.isfinite(vals) & (w > 0)
+    vals, w = vals[ok], w[ok]
+    if not vals.size:
+        return 1.0, 1.0
+    order = np.argsort(vals, kind="stable")
+    vals, cw = vals[order], np.cumsum(w[order])
+    total = int(cw[-1])
+
+    def kth(k: int) -> float:
+        return float(vals[int(np.searchsorted(cw, k, side="right"))])
+
+    med = kth(total // 2) if total % 2 else 0.5 * (kth(total // 2 - 1) + kth(total // 2))
+    return med, float(vals[-1])
+
+
+class _Moves:
+    """Effective costs and times of the moves, read from the shared :class:`CostModel` form.
+
+    ``K[i, a, b]`` is ``inf`` where the cost or the time is; ``E[i, a, b]`` likewise.  Robot
+    views (``K_view[i][rows, cols]``) look elements up by index arithmetic, never copying a
+    robot's matrix.
+    """
+
+    def __init__(self, K: CostModel, E: CostModel) -> None:
+        self.Km, self.Em = K, E
+        self.m = K.m
+        self.K_view = _View(self, 0)
+        self.E_view = _View(self, 1)
+        self._rows: dict[tuple[int, int, int, int, int], list[float]] = {}
+        self._cached = 0
+
+    def both(self, i: Any, a: Any, b: Any) -> tuple[FloatArray, FloatArray]:
+        k = self.Km.at(i, a, b)
+        e = k if self.Em is self.Km else self.Em.at(i, a, b)
+        ok = np.isfinite(k) & np.isfinite(e)
+        return np.where(ok, k, _INF), np.where(ok, e, _INF)
+
+    def dense(self) -> FloatArray:
+        n, m = self.Km.n, self.m
+        ii, aa, bb = np.ogrid[:n, : m + 1, :m]
+        return self.both(ii, aa, bb)[0]
+
+    def rows_eval(self, ii: IntArray, rows: IntArray, J: IntArray) -> tuple[FloatArray, BoolArray]:
+        """``E[ii, rows][:, J]`` (inf where impossible) and the possibility mask."""
+        k, e = self.both(ii[:, None], rows[:, None], J[None, :])
+        return e, np.isfinite(e)
+
+    def row_list(self, which: int, i: int, a: int) -> list[float]:
+        """One row of robot ``i`` as a list (cached; robots of a class share it when no factor applies)."""
+        if a and self.Km.plain and self.Em.plain:  # rows after a task: one per pair of classes
+            key = (which, -1, int(self.Km.type_of[i]), int(self.Em.type_of[i]), a)
+        else:
+            key = (which, i, 0, 0, a)
+        got = self._rows.get(key)
+        if got is None:
+            if self._cached > _DENSE_LIMIT:
+                self._rows.clear()
+                self._cached = 0
+            got = self.both(i, a, np.arange(self.m))[which].tolist()
+            self._rows[key] = got
+            self._cached += self.m
+        return got
+
+
+class _View:
+    """Cost (``which = 0``) or time (``1``) of the moves: ``view[i]`` is robot ``i``'s view."""
+
+    def __init__(self, moves: _Moves, which: int) -> None:
+        self.moves, self.which = moves, which
+
+    def __getitem__(self, i: int) -> _RobotView:
+        return _RobotView(self.moves, self.which, int(i))
+
+
+class _RobotView:
+    """Robot ``i``'s ``(m + 1, m)`` matrix by lookup: ``[rows, cols]`` with broadcasting."""
+
+    def __init__(self, moves: _Moves, which: int, i: int) -> None:
+        self.moves, self.which, self.i = moves, which, i
+
+    def __getitem__(self, key: tuple[Any, Any]) -> Any:
+        a, b = key
+        out = self.moves.both(self.i, a, b)[self.which]
+        return float(out) if out.ndim == 0 else out
+
+    def tolist(self) -> _LazyRows:
+        return _LazyRows(self.moves, self.which, self.i)
+
+
+class _LazyRows:
+    """Rows of a robot's matrix as lists, built on first use."""
+
+    def __init__(self, moves: _Moves, which: int, i: int) -> None:
+        self.moves, self.which, self.i = moves, which, i
+
+    def __getitem__(self, a: int) -> list[float]:
+        return self.moves.row_list(self.which, self.i, a)
+
+
 class _Problem:
     """Index data of the prepared instance plus the hard commands."""
 
@@ -135,11 +251,8 @@ class _Problem:
         d = instance.arrays(horizon)
         self.n, self.m, self.p = d.n, d.m, d.horizon
         n, m = self.n, self.m
-        possible = d.possible
-        self.E_eval = np.where(possible, d.E, _INF)  # what the objective's estimate uses
-        self.ok_eval = possible
-        K = np.where(possible, d.K, _INF)
-        E = np.where(possible, d.E, _INF)
+        K0, E0 = _model(d.K), _model(d.E)
+        self.eval = _Moves(K0, E0)  # what the objective's estimate uses: the moves as given
         if directives.groups:
             raise UnsupportedCommandError(
                 "anytime_plan does not support hard Group commands: "
@@ -159,12 +272,22 @@ class _Problem:
                 self.max_pos[a.task] = min(int(self.max_pos[a.task]), int(a.within_first))
             if a.deadline is not None:
                 self.hard_by[a.task] = min(float(self.hard_by[a.task]), float(a.deadline))
-        K[:, :, :][np.broadcast_to(banned[:, None, :], K.shape)] = _INF
-        for e in directives.exclusions:
-            K[e.robots, e.a + 1, e.b] = _INF
-        E = np.where(np.isfinite(K), E, _INF)
-        self.K, self.E = K, E
-        self._constraint_forms(instance, directives, d.K)
+        # bans and exclusions as factors on the shared form: no per-robot copy of the matrices
+        ex = [
+            (np.atleast_1d(np.asarray(e.robots, dtype=np.int64)), e.a + 1, e.b) for e in directives.exclusions
+        ]
+        pairs = None
+        if ex:
+            pi = np.concatenate([r for r, _, _ in ex])
+            pa = np.concatenate([np.full(r.size, a, dtype=np.int64) for r, a, _ in ex])
+            pb = np.concatenate([np.full(r.size, b, dtype=np.int64) for r, _, b in ex])
+            pairs = (pi, pa, pb, np.full(pi.size, _INF))
+        Km = K0
+        if banned.any() or ex:
+            Km = K0.scaled(np.where(banned, _INF, 1.0) if banned.any() else None, pairs)
+        self.moves = _Moves(Km, E0)
+        self.K, self.E = self.moves.K_view, self.moves.E_view
+        self._constraint_forms(instance, directives, K0)
         self.rev = np.asarray(d.revenue, dtype=np.float64)
         self.t_min, self.t_max = d.t_min, d.t_max
         self.t_now = float(d.t_now)
@@ -177,13 +300,14 @@ class _Problem:
         )
         self.est_tasks = np.isfinite(d.t_max) & (self.a_late > 0)
         self.has_est = bool(self.est_tasks.any())
-        finite = K[np.isfinite(K)]
-        self.scale = float(np.median(finite)) if finite.size else 1.0
-        top = float(finite.max()) if finite.size else 1.0
+        small = n * (m + 1) * m <= _DENSE_LIMIT
+        Kd = self.moves.dense() if small else None  # small instances: exactly the per-robot figures
+        self.scale, top = _median_and_max(Km if Kd is None else Kd)
         self.big = 1e3 * (1.0 + top * self.p * n + float(self.rev.sum()))
         # relatedness of tasks: cheapest move between them either way, over robots
         if m:
-            D = K[:, 1:, :].min(axis=0) if n else np.zeros((m, m))  # inf where no robot moves
+            # inf where no robot moves
+            D = Km.min_over_robots(~banned) if Kd is None else Kd[:, 1:, :].min(axis=0)
             D = np.minimum(D, D.T)
             np.fill_diagonal(D, 0.0)
             self.near = np.argsort(D, axis=1, kind="stable")
@@ -199,7 +323,7 @@ class _Problem:
             self.max_pos.tolist(),
             self.rev.tolist(),
         )
-        self._list_cache: dict[int, tuple[list[list[float]], list[list[float]]]] = {}
+        self._list_cache: dict[int, tuple[_LazyRows, _LazyRows]] = {}
         self._ins_cache: dict[tuple[int, tuple[int, ...]], FloatArray] = {}
         self._rem_cache: dict[tuple[int, tuple[int, ...]], FloatArray] = {}
         self._suf_cache: dict[
@@ -207,14 +331,14 @@ class _Problem:
             tuple[FloatArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray],
         ] = {}
 
-    def _constraint_forms(self, instance: Instance, directives: Any, K0: FloatArray) -> None:
+    def _constraint_forms(self, instance: Instance, directives: Any, K0: CostModel) -> None:
         """Sort the constraint objects into route-level rules and whole-plan checks (module docstring)."""
         from tasking.constraints import DifferentRobots, Precede, RouteLimit, SameRobot
 
         self.instance = instance
         self.cons = tuple(directives.constraints)
         self.prec = directives.precedences(instance)
-        self.K0 = np.where(np.isfinite(K0), K0, 0.0)
+        self.K0 = K0  # the costs as given (inf counted as 0 in the route-cost limits)
         self.sets: list[frozenset[int]] = []  # hard different-robots sets
         self.cost_limits: dict[int, float] = {}
         self.time_limits: dict[int, float] = {}
@@ -294,7 +418,8 @@ class _Problem:
         if lim is not None:
             row, cost = 0, 0.0
             for j in tasks:
-                cost += float(self.K0[i, row, j])
+                k = float(self.K0[i, row, j])
+                cost += k if math.isfinite(k) else 0.0
                 row = j + 1
             if cost > lim + 1e-6:
                 return False
@@ -354,10 +479,10 @@ class _Problem:
             row = j + 1
         return _Route(tuple(tasks), (), (), cost, row, self.t_now)
 
-    def _lists(self, i: int) -> tuple[list[list[float]], list[list[float]]]:
+    def _lists(self, i: int) -> tuple[_LazyRows, _LazyRows]:
         got = self._list_cache.get(i)
         if got is None:
-            got = (self.K[i].tolist(), self.E[i].tolist())
+            got = (self.K[i].tolist(), self.E[i].tolist())  # lazy rows, shared by a class
             self._list_cache[i] = got
         return got
 
@@ -612,8 +737,7 @@ class _Problem:
         rows = np.array([r.row for r in routes], dtype=np.int64)
         ends = np.array([r.end for r in routes])
         ii = np.arange(self.n)
-        Ee = self.E_eval[ii, rows][:, J]
-        ok = self.ok_eval[ii, rows][:, J]
+        Ee, ok = self.eval.rows_eval(ii, rows, J)
         soon = np.where(ok, ends[:, None] + Ee, _INF).min(axis=0) if self.n else np.full(J.size, _INF)
         late = np.where(np.isfinite(soon), np.maximum(soon - self.t_max[J], 0.0), 0.0)
         out[J] = self.a_late * late

@@ -14,7 +14,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from tasking.arena.grid import Arena
 from tasking.arena.terrain import _CONNECTORS, ArenaError, RobotType, Terrain, _number
-from tasking.instance import Instance, Robot, Task
+from tasking.instance import CostModel, Instance, Robot, Task
 
 __all__ = [
     "DELTA_L",
@@ -28,6 +28,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 DELTA_L = 1.0
 """Default exploration tolerance radius Delta^L (m)."""
 DELTA_V = 0.3
@@ -176,7 +177,7 @@ def arena_matrices(
     delta_l: float = DELTA_L,
     delta_v: float = DELTA_V,
     victim_types: Sequence[str] = ("victim",),
-) -> tuple[FloatArray, FloatArray]:
+) -> tuple[CostModel, CostModel]:
     """Cost and time matrices K^i, E^i (n, m+1, m) from terrain-aware paths.
 
     A task whose type is in ``victim_types`` is a supply task: the robot must
@@ -187,7 +188,8 @@ def arena_matrices(
     After task j a robot continues from the usable cell of the task's
     tolerance area nearest to its location.  Row 0 starts from the robot's
     start cell; ``inf`` marks an impossible move.  Costs are expected times
-    (5.3.4), so K^i equals E^i.
+    (5.3.4), so K^i equals E^i (one :class:`~tasking.instance.CostModel`, returned twice:
+    robots of one type share the rows after a task, so memory grows as ``types * m**2 + n * m``).
 
     Raises
     ------
@@ -214,7 +216,11 @@ def arena_matrices(
     level = arena.levels.ravel()
     region[victim] &= level[None, :] == level[task_cell[victim]][:, None]
     terrain = arena.grid.ravel().astype(np.int64)
-    K = np.full((n, m + 1, m), np.inf)
+    # rows after a task depend only on the robot type: one (m, m) block per type, one start row per robot
+    start_rows = np.full((n, m), np.inf)
+    blocks: list[FloatArray] = []
+    type_of = np.zeros(n, dtype=np.int64)
+    per_type: dict[Any, tuple[int, FloatArray, BoolArray]] = {}
     for i, robot in enumerate(robots):
         rt = robot.robot_type
         start = arena.cells_of([robot.start_xy(arena)])[0]
@@ -224,20 +230,34 @@ def arena_matrices(
                 f"robot {robot.id}.start",
                 f"{Terrain(terrain[start]).name.lower()} is impassable for {rt.name}",
             )
-        landing = np.asarray(rt.landing)[terrain] if rt.flies else np.zeros(ncell)
-        add = np.where(region & passable[None, :], np.where(victim[:, None], landing[None, :], 0.0), np.inf)
-        usable = np.isfinite(add)
-        anchor = np.argmin(np.where(usable, dist, np.inf), axis=1) if m else np.zeros(0, dtype=np.int64)
-        has_anchor = usable[np.arange(m), anchor] if m else np.zeros(0, dtype=bool)
-        origins = np.concatenate([[start], anchor]).astype(np.int64)
-        D = _distances(arena, rt, origins)  # (m+1, cells)
-        for j in range(m):
-            cells = np.flatnonzero(usable[j])
-            if cells.size:
-                K[i, :, j] = (D[:, cells] + add[j, cells][None, :]).min(axis=1) + service[j]
-        K[i, 1:][~has_anchor, :] = np.inf
-    K.setflags(write=False)
-    return K, K.copy()
+        if rt not in per_type:
+            landing = np.asarray(rt.landing)[terrain] if rt.flies else np.zeros(ncell)
+            add = np.where(
+                region & passable[None, :], np.where(victim[:, None], landing[None, :], 0.0), np.inf
+            )
+            usable = np.isfinite(add)
+            anchor = np.argmin(np.where(usable, dist, np.inf), axis=1) if m else np.zeros(0, dtype=np.int64)
+            has_anchor = usable[np.arange(m), anchor] if m else np.zeros(0, dtype=bool)
+            block = _rows_to_tasks(_distances(arena, rt, anchor.astype(np.int64)), add, usable, service)
+            block[~has_anchor, :] = np.inf
+            per_type[rt] = (len(blocks), add, usable)
+            blocks.append(block)
+        type_of[i], add, usable = per_type[rt]
+        D0 = _distances(arena, rt, np.array([start], dtype=np.int64))
+        start_rows[i] = _rows_to_tasks(D0, add, usable, service)[0]
+    between = np.stack(blocks) if blocks else np.zeros((0, m, m))
+    K = CostModel.from_parts(type_of, start_rows, between)
+    return K, K
+
+
+def _rows_to_tasks(D: FloatArray, add: FloatArray, usable: BoolArray, service: FloatArray) -> FloatArray:
+    """Cheapest time from each origin (rows of ``D``) into each task's usable cells, plus its service."""
+    out = np.full((D.shape[0], add.shape[0]), np.inf)
+    for j in range(add.shape[0]):
+        cells = np.flatnonzero(usable[j])
+        if cells.size:
+            out[:, j] = (D[:, cells] + add[j, cells][None, :]).min(axis=1) + service[j]
+    return out
 
 
 def instance_from_arena(

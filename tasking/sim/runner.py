@@ -315,16 +315,17 @@ class _Mission:
         served = {t for t, _ in keep.values()}
         tasks = [t for t in inst.tasks if t.id not in served]
         cols = np.array([inst.task_index(t.id) for t in tasks], dtype=np.int64)
-        rows = np.concatenate([[0], cols + 1])
-        K = np.array(inst.costs[:, rows][:, :, cols], dtype=np.float64)
-        E = np.array(inst.times[:, rows][:, :, cols], dtype=np.float64)
+        # the shared form (one matrix per robot type): only the start rows change per robot
+        K0, E0 = inst.costs.select(cols), inst.times.select(cols)
+        k0, e0 = np.array(K0.start), np.array(E0.start)
         down = self._unavailable()
         for i, r in enumerate(inst.robots):
             if r.id in down:
-                K[i, 0, :] = np.inf
-                E[i, 0, :] = np.inf
+                k0[i, :] = np.inf
+                e0[i, :] = np.inf
             elif r.id in keep:
-                E[i, 0, :] += keep[r.id][1]
+                e0[i, :] += keep[r.id][1]
+        K, E = K0.with_start(k0), E0.with_start(e0)
         planned = Instance(
             inst.robots,
             tuple(tasks),
