@@ -265,3 +265,30 @@ def test_bad_messages_are_rejected_and_logged_never_raised(local: Setup) -> None
     # and both sides still work (uav1's #1 was consumed by the signed but wrong event above)
     s.agents["uav2"].emit(Event(type="note", time=0.0, robot="uav2"))
     assert s.pump(20, until=lambda: s.link.robots["uav2"].received == 1)
+
+
+def test_a_robot_query_reaches_the_query_manager_and_its_answer_comes_back(setup: Setup) -> None:
+    from tasking.queries.manager import QueryManager
+    from tasking.queries.modes import ModePolicy
+
+    qm = QueryManager(ModePolicy(), t_veto=10.0, rng=0)
+    setup.link.ask = qm.ask
+    assert setup.pump(400, until=lambda: _hello_done(setup))
+    a = setup.agents["uav2"]
+    qid = a.ask(
+        "rescue.object.recognize", "victim or not?", ["victim", "false_positive"], suggestion="victim"
+    )
+    assert setup.pump(400, until=lambda: bool(qm.pending()))
+    (p,) = qm.pending()
+    assert p.query.robot == "uav2" and p.query.type == "rescue.object.recognize"
+    qm.answer(p.id, "false_positive")
+    assert setup.pump(400, until=lambda: qid in a.answers)
+    assert a.answers[qid]["answer"] == "false_positive" and a.answers[qid]["withdrawn"] is False
+    # resends of the question (the robot had not heard back yet) open nothing new
+    a._publish(
+        "queries",
+        {"id": qid, "type": "rescue.object.recognize", "description": "x", "options": ["a"]},
+        seq=qid,
+    )
+    setup.pump(5)
+    assert not qm.pending() and len(setup.link.robots["uav2"].asked) == 1

@@ -132,6 +132,8 @@ class RobotLink:
     plan_tasks: list[dict[str, Any]] = field(default_factory=list)
     plan_pending: bool = False
     ack_due: bool = False
+    asked: dict[int, Any] = field(default_factory=dict)  # robot's query id -> QueryHandle
+    answered: dict[int, dict[str, Any]] = field(default_factory=dict)  # robot's query id -> answer body
     plan_sent: float = -math.inf
     applied_plan: int = 0
     policies_version: int | None = None
@@ -368,8 +370,9 @@ class SupervisorLink:
         self._stop = threading.Event()
         self.bytes_in = 0
         self.messages_in = 0
-        self.session = uuid.uuid4().hex[:12]
-        self._outgoing: list[tuple[str, bytes]] = []  # robots say hello again to a new supervisor
+        self.session = uuid.uuid4().hex[:12]  # robots say hello again to a new supervisor
+        self._outgoing: list[tuple[str, bytes]] = []
+        self.ask: Callable[[Any], Any] | None = None  # opens a robot's query (set by connect_mission)
 
     @property
     def lost_after(self) -> float:
@@ -426,6 +429,8 @@ class SupervisorLink:
                 self._reject(f"{key}: session {env.inc!r} not announced by a hello")
             elif env.kind == "events":
                 self._event(link, env)
+            elif env.kind == "queries":
+                self._query(link, env)
             elif env.kind == "state":
                 if env.seq <= link.state_seq:
                     self._reject(f"{key}: state #{env.seq} is not newer than #{link.state_seq}")
@@ -494,6 +499,49 @@ class SupervisorLink:
         ev = replace(ev, params={**ev.params, "seq": env.seq})
         self.fleet.queue_event(ev)
         self._ack(link)
+
+    def _query(self, link: RobotLink, env: Envelope) -> None:
+        """A robot's question: asked through ``ask`` (the mission's query manager) once per id."""
+        from tasking.queries.errors import QueryError
+        from tasking.queries.query import Query, options_from_dict
+
+        b = env.body
+        qid = b.get("id")
+        if not isinstance(qid, int) or isinstance(qid, bool):
+            self._reject(f"{link.robot}/queries: id must be an integer")
+            return
+        if qid in link.asked:
+            if qid in link.answered:
+                link.answered[qid]["_resend"] = True  # the robot missed the answer
+            return
+        if self.ask is None:
+            self._reject(f"{link.robot}/queries: this supervisor takes no robot queries")
+            return
+        try:
+            q = Query(
+                type=str(b.get("type", "")),
+                description=str(b.get("description", "")),
+                options=options_from_dict(b.get("options"), "options"),
+                suggestion=b.get("suggestion"),
+                payload=dict(b.get("payload") or {}),
+                robot=link.robot,
+            )
+        except (QueryError, TypeError, ValueError) as exc:
+            self._reject(f"{link.robot}/queries#{qid}: {exc}")
+            return
+        link.asked[qid] = self.ask(q)
+
+    def _answers(self, link: RobotLink) -> None:
+        """Answers to the robot's queries that closed since the last tick (resent on demand)."""
+        for qid, handle in link.asked.items():
+            body = link.answered.get(qid)
+            if body is None and handle.done():
+                d = handle.decision
+                answer = None if d is None else d.answer
+                body = {"id": qid, "answer": answer, "withdrawn": d is None or bool(handle.withdrawn)}
+                link.answered[qid] = {**body, "_resend": True}
+            if body is not None and body.pop("_resend", False):
+                self._send(link.robot, "answers", {k: v for k, v in body.items() if k != "_resend"}, qid)
 
     def _state(self, link: RobotLink, env: Envelope) -> None:
         b = dict(env.body)
@@ -598,6 +646,8 @@ class SupervisorLink:
             for link in self.robots.values():
                 if link.ack_due:
                     self._send_ack(link)
+                if link.asked:
+                    self._answers(link)
                 if link.session is None:
                     continue
                 if link.plan_pending and now - link.plan_sent >= self.resend_after:
@@ -667,6 +717,7 @@ def connect_mission(mission: Any, link: SupervisorLink) -> Callable[[], None]:
         return float(mission.time), float(mission.speed) if running else 0.0
 
     link.clock = clock
+    link.ask = mission.queries.ask  # a robot's questions go to the mission's query manager
     link.set_policies(mission.policies_version, mission.policies.to_set(mission.name))
 
     def on_change(kind: str, data: Any) -> None:

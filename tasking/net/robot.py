@@ -294,6 +294,8 @@ class RobotAgent:
         self._lock = threading.Lock()
         self._inbox: list[Envelope] = []
         self._to_send: list[dict[str, Any]] = []
+        self._open_queries: dict[int, tuple[dict[str, Any], float]] = {}
+        self.answers: dict[int, dict[str, Any]] = {}
         self.window = 512  # most events in flight without an acknowledgement
         self._in_flight = 0  # highest sequence number published since the last go-back
         self._published = 0  # highest ever published (for the byte counts)
@@ -424,6 +426,39 @@ class RobotAgent:
         if self._changed or now - self._last_state >= self.state_period:
             self.publish_state()
         self._send_window(now)
+        for qid, (body, sent) in list(self._open_queries.items()):
+            if now - sent >= self.resend_after:
+                self._publish("queries", body, seq=qid)
+                self._open_queries[qid] = (body, now)
+
+    def ask(
+        self,
+        query_type: str,
+        description: str,
+        options: Sequence[str] | Mapping[str, Any],
+        *,
+        suggestion: Any = None,
+        payload: Mapping[str, Any] | None = None,
+    ) -> int:
+        """Ask the supervisor (its query manager decides the mode); the id its answer comes under.
+
+        The answer arrives in :attr:`answers` (``{"id", "answer", "withdrawn"}``); the question is
+        resent every ``resend_after`` seconds until it does.
+        """
+        self._seq["queries"] += 1
+        qid = self._seq["queries"]
+        body = {
+            "id": qid,
+            "type": query_type,
+            "description": description,
+            "options": list(options) if not isinstance(options, Mapping) else dict(options),
+            "suggestion": suggestion,
+            "payload": dict(payload or {}),
+            "time": self.time,
+        }
+        self._publish("queries", body, seq=qid)
+        self._open_queries[qid] = (body, self.wall())
+        return qid
 
     def _send_window(self, now: float) -> None:
         """Publish committed events not yet in flight, at most ``window`` unacknowledged ones.
@@ -502,7 +537,10 @@ class RobotAgent:
             self.policies_version = version
             self._changed = True
         elif env.kind == "answers":
-            pass  # decisions on the robot's queries: nothing in the simulated robot acts on them
+            qid = b.get("id")
+            if isinstance(qid, int) and qid in self._open_queries:
+                del self._open_queries[qid]
+                self.answers[qid] = dict(b)
 
     def run(self, stop: threading.Event, tick: float = 0.02) -> None:
         """Step every ``tick`` wall seconds until ``stop`` is set."""
