@@ -115,7 +115,14 @@ METHODS: dict[str, MethodSpec] = {
     **_milp_methods(),
     "colgen": MethodSpec(
         ColgenMethod,
-        MethodCapabilities(exact=True, max_tasks=COLGEN_MAX_TASKS, mip_start=True, packages=("scipy",)),
+        MethodCapabilities(
+            exact=True,
+            constraint_form="colgen",  # route rules; precedences refused (they couple routes)
+            hard_commands=_NO_GROUP,
+            max_tasks=COLGEN_MAX_TASKS,
+            mip_start=True,
+            packages=("scipy",),
+        ),
         summary="column generation + route enumeration; proves optima with time windows",
     ),
     "lns": MethodSpec(
