@@ -343,6 +343,30 @@ class CostModel(np.lib.mixins.NDArrayOperatorsMixin):
 
     __hash__ = None  # type: ignore[assignment]
 
+    def first_above(self, hi: float) -> tuple[int, int, int] | None:
+        """First ``(i, a, b)`` (C order) whose finite element exceeds ``hi``, or ``None``; no dense copy."""
+        def first(mat: FloatArray) -> tuple[int, ...] | None:
+            bad = np.isfinite(mat) & (mat > hi)
+            if not bad.any():
+                return None
+            return tuple(int(k) for k in np.unravel_index(int(np.argmax(bad)), bad.shape))
+
+        if self.plain:  # each class block checked once
+            in_class = [first(self.between[t]) if self.m else None for t in range(self.types)]
+            for i in range(self.n):
+                s = first(self.start[i])
+                if s is not None:
+                    return (i, 0, s[0])
+                c = in_class[int(self.type_of[i])]
+                if c is not None:
+                    return (i, c[0] + 1, c[1])
+            return None
+        for i in range(self.n):
+            got = first(self.robot(i))
+            if got is not None:
+                return (i, got[0], got[1])
+        return None
+
     def allclose(self, other: CostModel) -> bool:
         """``np.allclose`` of the dense forms, compared class by class when the structures agree."""
         if self.shape != other.shape:
@@ -367,16 +391,18 @@ class CostModel(np.lib.mixins.NDArrayOperatorsMixin):
         The table is shared, not copied.
         """
         f = self.factor
-        if factor is not None:
+        if factor is not None and not np.all(np.asarray(factor) == 1.0):  # a factor of 1 changes nothing
             f = (
                 np.asarray(factor, dtype=np.float64)
                 if f is None
                 else f * np.asarray(factor, dtype=np.float64)
             )
         p: Any = self.pairs
-        if pairs is not None:
+        if pairs is not None and np.asarray(pairs[0]).size:
             new = tuple(np.asarray(x).ravel() for x in pairs)
             p = new if p is None else tuple(np.concatenate([o, x]) for o, x in zip(p, new, strict=True))
+        if f is self.factor and p is self.pairs:
+            return self
         return CostModel(self.type_of, self.table, self.m, f, p)
 
     def min_over_robots(self, allowed: ArrayLike | None = None) -> FloatArray:

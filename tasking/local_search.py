@@ -142,6 +142,9 @@ def _median_and_max(K: CostModel | FloatArray) -> tuple[float, float]:
     counts = np.bincount(K.type_of, minlength=K.types)
     vals = np.concatenate([K.start.ravel(), K.between.ravel()])
     w = np.concatenate([np.ones(K.n * m, dtype=np.int64), np.repeat(counts, m * m)])
+    top = float(np.max(vals, where=np.isfinite(vals), initial=-_INF))
+    stride = max(1, vals.size // 1_000_000)  # the median of a regular sample: a scale, not a figure
+    vals, w = vals[::stride], w[::stride]
     ok = np.isfinite(vals) & (w > 0)
     vals, w = vals[ok], w[ok]
     if not vals.size:
@@ -154,7 +157,7 @@ def _median_and_max(K: CostModel | FloatArray) -> tuple[float, float]:
         return float(vals[int(np.searchsorted(cw, k, side="right"))])
 
     med = kth(total // 2) if total % 2 else 0.5 * (kth(total // 2 - 1) + kth(total // 2))
-    return med, float(vals[-1])
+    return med, top
 
 
 class _Moves:

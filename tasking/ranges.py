@@ -15,8 +15,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 if TYPE_CHECKING:
     from tasking.instance import Instance
 
@@ -68,10 +66,9 @@ def _check_matrix(arr: Any, kind: str, name: str, robot_ids: list[str]) -> None:
     from tasking.instance import InstanceError
 
     hi = RANGES[kind].hi
-    finite = np.where(np.isfinite(arr), arr, 0.0)
-    bad = np.argwhere(finite > hi)
-    if bad.size:
-        i, a, b = bad[0]
+    bad = arr.first_above(hi)  # the shared form (CostModel), never expanded per robot
+    if bad is not None:
+        i, a, b = bad
         raise InstanceError(f"{name}.{robot_ids[i]}[{a}][{b}]", f"must be <= {hi:g}, got {arr[i, a, b]:g}")
 
 
