@@ -243,6 +243,10 @@ def build_problem(
     possible = np.asarray(data.possible, dtype=np.bool_)
     K = np.where(possible, data.K, 0.0)
     E = np.where(possible, data.E, 0.0)
+    # a route sums at most m + 1 terms: each must leave that sum exact in a float (2^53)
+    limit = float(2**53) / (m + data.n + 2)
+    _fits(K * cs, limit, "costs", f"scaled by {cs}")
+    _fits(E * TIME_SCALE, limit, "times", f"scaled by {TIME_SCALE}")
     cost = np.rint(K * cs).astype(np.int64)
     duration = np.ceil(E * TIME_SCALE - 1e-9).astype(np.int64)
     duration = np.maximum(duration, 0)
@@ -267,11 +271,15 @@ def build_problem(
     est = np.zeros(m)
     ok = np.isfinite(data.t_max) & np.isfinite(soonest)
     est[ok] = np.maximum(0.0, soonest[ok] - data.t_max[ok])
-    prize = np.rint((data.revenue + data.alpha_late * est) * cs).astype(np.int64)
+    prize_f = (data.revenue + data.alpha_late * est) * cs
+    _fits(prize_f, limit, "tasks' revenue", f"with lateness, scaled by {cs}")
+    prize = np.rint(prize_f).astype(np.int64)
 
     max_e = int(duration[possible].max()) if possible.any() else 0
     latest_start = max(t_now, int(t_min.max()) if m else t_now)
     time_bound = latest_start + data.horizon * max_e + 1
+    coef = max(data.alpha_idle, data.alpha_late) * q
+    _fits(np.array([float(time_bound) * coef]), limit, "penalties", "times the time span of the plan")
     return PeerProblem(
         instance=inst,
         data=data,
@@ -291,6 +299,16 @@ def build_problem(
         idle_coef=round(data.alpha_idle * q),
         late_coef=round(data.alpha_late * q),
     )
+
+
+def _fits(values: NDArray[np.float64], limit: float, field: str, how: str) -> None:
+    """Refuse, before any integer cast, a scaled quantity the peers' integers cannot hold exactly."""
+    top = float(np.max(np.abs(values), initial=0.0))
+    if not top <= limit:
+        raise PeerError(
+            f"{field}: {how} reach {top:.3g}, beyond the peers' integer range ({limit:.3g} per term);"
+            " use smaller values or penalties with fewer decimals"
+        )
 
 
 def start_indices(prob: PeerProblem, start: Mapping[str, Sequence[str]]) -> tuple[list[list[int]], list[str]]:
