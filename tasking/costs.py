@@ -535,9 +535,24 @@ def instant_costs(instance: Instance) -> FloatArray:
     Returns
     -------
     ndarray, shape (n, m)
-        A fresh, writable copy.
+        A fresh, writable copy.  A move of cost 0 (a task exactly at a robot's position) is
+        given ``ZERO_COST`` instead: 0 is reserved for a supervisor assignment (thesis 5.3.3).
     """
-    return np.array(instance.costs[:, 0, :], dtype=np.float64)
+    return _lift_zero(instance.costs[:, 0, :])
+
+
+ZERO_COST = 1e-9
+"""The instantaneous cost of a task at a robot's position (any cost the ranges allow is above it)."""
+
+
+def _lift_zero(costs: ArrayLike) -> Any:
+    """A copy of calculated costs with 0 (a task at the robot's position) raised to ``ZERO_COST``."""
+    try:
+        C = np.array(costs, dtype=np.float64)
+    except (TypeError, ValueError):
+        return costs  # _validated names the problem
+    C[C == 0] = ZERO_COST
+    return C
 
 
 @dataclass(frozen=True, eq=False)
@@ -580,7 +595,8 @@ def instant_pipeline(
     done : collection of str
         Ids of completed tasks (commands about them lapse).
     costs : array_like, shape (n, m), optional
-        Calculated costs; default :func:`instant_costs` of ``instance``.
+        Calculated costs; default :func:`instant_costs` of ``instance`` (a 0, a task at the
+        robot's position, counts as ``ZERO_COST``).
 
     Returns
     -------
@@ -591,7 +607,7 @@ def instant_pipeline(
         modified from that.
     """
     log = commands if isinstance(commands, CommandLog) else CommandLog(tuple(commands))
-    C = instant_costs(instance) if costs is None else _validated(costs, (instance.n, instance.m))
+    C = instant_costs(instance) if costs is None else _validated(_lift_zero(costs), (instance.n, instance.m))
     directives = log.resolve(instance, done)
     modified = modify_costs(C, directives)
     if not modified.conflicts:
