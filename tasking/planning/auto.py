@@ -85,7 +85,11 @@ def _can(method: str, f: Features) -> bool:
         return False
     if f.done and method not in TAKES_DONE:
         return False
-    return f.policy in caps.policies or not (f.hard_kinds or f.constraints)
+    if not (f.hard_kinds or f.constraints) or f.policy in caps.policies:
+        return True
+    # a search heuristic meets the hard commands or fails (then the fallback chain plans);
+    # an exact method without the policy would prove "infeasible" where the caller asked otherwise
+    return f.policy == "reject" and not caps.exact
 
 
 @dataclass(frozen=True)
