@@ -326,20 +326,19 @@ class CostModel(np.lib.mixins.NDArrayOperatorsMixin):
     def __len__(self) -> int:
         return self.n
 
-    def __eq__(self, other: object) -> bool:
-        if isinstance(other, CostModel):
-            if self.shape != other.shape:
-                return False
-            if (
-                np.array_equal(self.type_of, other.type_of)
-                and self.table.shape == other.table.shape
-                and np.array_equal(self.table, other.table)
-                and self.plain
-                and other.plain
-            ):
-                return True
-            return all(np.array_equal(self.robot(i), other.robot(i)) for i in range(self.n))
-        return NotImplemented
+    def equals(self, other: CostModel) -> bool:
+        """Equal dense forms (``==`` is elementwise, as on arrays); no dense copy when structures agree."""
+        if self.shape != other.shape:
+            return False
+        if (
+            np.array_equal(self.type_of, other.type_of)
+            and self.table.shape == other.table.shape
+            and np.array_equal(self.table, other.table)
+            and self.plain
+            and other.plain
+        ):
+            return True
+        return all(np.array_equal(self.robot(i), other.robot(i)) for i in range(self.n))
 
     __hash__ = None  # type: ignore[assignment]
 

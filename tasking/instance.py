@@ -401,8 +401,8 @@ class Instance:
             return NotImplemented
         return (
             self._scalars() == other._scalars()
-            and self.costs == other.costs
-            and self.times == other.times
+            and self.costs.equals(other.costs)
+            and self.times.equals(other.times)
         )
 
     def __hash__(self) -> int:

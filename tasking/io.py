@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from tasking.instance import CostModel, Instance, InstanceError, Robot, Task
+from tasking.instance import CostModel, Instance, InstanceError, Robot, Task, geometric_costs
 from tasking.jsonfile import read_json
 
 __all__ = [
@@ -133,7 +133,12 @@ def _matrix_json(mat: np.ndarray) -> list[list[float | None]]:
 
 
 def instance_to_dict(inst: Instance) -> dict[str, Any]:
-    """Dump an instance to the JSON schema (explicit matrices, ``null`` for inf)."""
+    """Dump an instance to the JSON schema (``null`` for inf).
+
+    Costs equal to the geometric ones (every location known) are left out: loading recomputes
+    them.  Otherwise robots of one type sharing one matrix are written in the type-level form
+    (``{"start": ..., "between": ...}``), else one matrix per robot.
+    """
 
     def opt(obj: Any, attr: str, default: Any) -> dict[str, Any]:
         v = getattr(obj, attr)
@@ -150,11 +155,24 @@ def instance_to_dict(inst: Instance) -> dict[str, Any]:
         "penalties": {"idle": inst.alpha_idle, "late": inst.alpha_late},
         "robots": robots,
         "tasks": tasks,
-        "costs": _model_json(inst, inst.costs),
     }
-    if inst.times is not inst.costs and inst.times != inst.costs:
+    same = inst.times is inst.costs or inst.times.equals(inst.costs)
+    if same and _is_geometric(inst):
+        return out  # the lazy form: the loader computes the costs from the locations and speeds
+    out["costs"] = _model_json(inst, inst.costs)
+    if not same:
         out["times"] = _model_json(inst, inst.times)
     return out
+
+
+def _is_geometric(inst: Instance) -> bool:
+    """True when the costs are exactly those :func:`~tasking.instance.geometric_costs` computes."""
+    if any(r.location is None for r in inst.robots) or any(t.location is None for t in inst.tasks):
+        return False
+    try:
+        return inst.costs.equals(geometric_costs(inst.robots, inst.tasks))
+    except InstanceError:
+        return False
 
 
 def _model_json(inst: Instance, cm: CostModel) -> dict[str, Any]:
