@@ -170,7 +170,7 @@ def _is_geometric(inst: Instance) -> bool:
     if any(r.location is None for r in inst.robots) or any(t.location is None for t in inst.tasks):
         return False
     try:
-        return inst.costs.equals(geometric_costs(inst.robots, inst.tasks))
+        return bool(inst.costs.equals(geometric_costs(inst.robots, inst.tasks)))
     except InstanceError:
         return False
 
