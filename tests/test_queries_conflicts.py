@@ -35,3 +35,15 @@ def test_an_autonomous_default_answers_at_once():
     manager, policies = setup(Mode.AD)
     assert policies.should_send(EVENT) is False  # AD takes the suggestion: the preliminary S-
     assert manager.pending() == () and len(manager.acknowledgements) == 1
+
+
+def test_the_acknowledgement_of_a_conflict_query_is_evaluated_again():
+    # the query carries the event's tags, criticality tag included; evaluating its acknowledgement
+    # (which has them too) used to raise "tag 'criticality.information' is listed twice"
+    manager, policies = setup(Mode.AD)
+    policies.should_send(EVENT)
+    (ack,) = manager.acknowledgements
+    assert "criticality.information" in ack.tags and "perception" in ack.tags
+    assert policies.should_send(ack) in (True, False)
+    tags = manager.acknowledgements[-1].tags
+    assert len(tags) == len(set(tags))

@@ -382,7 +382,9 @@ class PolicyManager:
         In ``ask`` mode this may call the resolver (once per conflict).
         """
         check_event_type(event_type, "event_type")
-        all_tags = (*self._tags_of(event_type, tuple(tags)), criticality.tag)
+        # own tags may already hold the criticality tag (a conflict query's acknowledgement
+        # carries the tags of the event it asked about): each tag counts once
+        all_tags = tuple(dict.fromkeys((*self._tags_of(event_type, tuple(tags)), criticality.tag)))
         state = Policy.DEFAULT
         conflict = False
         sources: list[TagPolicy] = []

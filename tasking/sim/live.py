@@ -542,10 +542,7 @@ class LiveMission:
             acks, self._inbox_log = self._inbox_log, []
         ms = self.mission
         for ack in acks:
-            # a policy-conflict query carries its event's tags, criticality tag included; the policy
-            # manager adds that tag again and the conflict query it would raise refuses duplicates
-            own = tuple(t for t in ack.tags if not t.startswith("criticality."))
-            self._engine.push(replace(ack, time=max(ack.time, self._engine.clock), tags=own))
+            self._engine.push(replace(ack, time=max(ack.time, self._engine.clock)))
         for event_type, answer in answers:
             try:
                 self.policies.resolve(event_type, answer)
