@@ -342,8 +342,24 @@ class CostModel(np.lib.mixins.NDArrayOperatorsMixin):
 
     __hash__ = None  # type: ignore[assignment]
 
+    def finite_max(self) -> float | None:
+        """Largest finite element (``None`` if there is none); no dense copy."""
+        if self.plain:
+            vals = self.table
+            top = float(np.max(vals, where=np.isfinite(vals), initial=-np.inf))
+        else:
+            top = max(
+                (
+                    float(np.max(k, where=np.isfinite(k), initial=-np.inf))
+                    for k in map(self.robot, range(self.n))
+                ),
+                default=-np.inf,
+            )
+        return top if np.isfinite(top) else None
+
     def first_above(self, hi: float) -> tuple[int, int, int] | None:
         """First ``(i, a, b)`` (C order) whose finite element exceeds ``hi``, or ``None``; no dense copy."""
+
         def first(mat: FloatArray) -> tuple[int, ...] | None:
             bad = np.isfinite(mat) & (mat > hi)
             if not bad.any():

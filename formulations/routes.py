@@ -540,11 +540,12 @@ class _Robot:
         m = data.m
         self.data, self.index, self.m, self.p = data, i, m, data.horizon
         self.rules = rules
-        possible = data.possible[i] & rules.arc_ok[i] & rules.allowed[i][None, :]
+        Ki, Ei = np.asarray(data.K[i]), np.asarray(data.E[i])  # robot i's rows of the shared form
+        possible = np.isfinite(Ki) & np.isfinite(Ei) & rules.arc_ok[i] & rules.allowed[i][None, :]
         possible[np.arange(1, m + 1), np.arange(m)] = False  # b -> b is never a move
         self.possible = possible
-        self.K = np.where(possible, data.K[i], np.inf)
-        self.E = np.where(possible, data.E[i], np.inf)
+        self.K = np.where(possible, Ki, np.inf)
+        self.E = np.where(possible, Ei, np.inf)
         finite_max = np.isfinite(data.t_max)
         self.hard = data.hard_deadline & finite_max
         self.tmax = np.where(finite_max, data.t_max, np.inf)
@@ -999,8 +1000,9 @@ def solve_routes(
     deadline = math.inf if time_limit is None else t0 + time_limit
     stats: dict[str, float | int | str] = {"columns": 0, "iterations": 0, "enumerated": 0, "stopped": ""}
     robots = [_Robot(data, i, rs) for i in range(n)]
-    finite = data.K[np.isfinite(data.K)]
-    scale = float(np.abs(finite).max()) if finite.size else 1.0
+    rows = (np.asarray(data.K[i]) for i in range(n))  # one robot at a time, never the dense (n, m+1, m)
+    tops = [float(np.abs(Ki[np.isfinite(Ki)]).max(initial=-1.0)) for Ki in rows]
+    scale = max(tops) if max(tops, default=-1.0) >= 0 else 1.0
     master = _Master(data, rs, 1e3 * (1.0 + scale * data.horizon * n + float(np.abs(data.revenue).sum())))
     for i, r in enumerate(start):
         cost = route_cost(data, i, r, rs)

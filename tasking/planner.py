@@ -445,8 +445,8 @@ def _slack_violations(model: MilpModel, x: np.ndarray) -> tuple[tuple[str, float
 
 def _slack_penalty(instance: Instance, horizon: int) -> float:
     """A price per unit of violation above any objective a plan can reach."""
-    finite = instance.costs[np.isfinite(instance.costs)]
-    scale = float(finite.max()) if finite.size else 1.0
+    top = instance.costs.finite_max()  # the shared form, never expanded per robot
+    scale = 1.0 if top is None else top
     revenue = float(sum(t.revenue for t in instance.tasks))
     return 1e3 * (1.0 + scale * horizon * instance.n + revenue)
 
