@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -296,3 +297,19 @@ def test_cli_formulation_backend_are_aliases_of_method(capsys):
 def test_cli_bad_method_is_one_line(capsys, argv, needle):
     code, out, err = run(capsys, "solve", TWO, *argv)
     assert code == 1 and out == "" and len(err.strip().splitlines()) == 1 and needle in err
+
+
+def test_auto_starts_a_mid_sized_exact_solve_from_the_lns():
+    from tasking.families import generate
+
+    inst = generate("uniform", 3, 30, 0)
+    plan = solve(inst, time_limit=2.0)
+    assert plan.method == "circuit/cpsat" and "started from an LNS plan" in plan.reason
+    assert plan.status.has_plan and valid(inst, plan)
+    assert not plan.bound > plan.objective + 1e-6  # a bound never above a valid plan
+
+
+def test_a_bound_above_a_valid_plan_is_discarded():
+    plan = Plan(Status.FEASIBLE, {"a": ()}, objective=-10.0)
+    out = _finish(plan, "x", "why", [], [0.0], 1e-6)
+    assert math.isnan(out.bound) and out.status is Status.FEASIBLE and "discarded" in out.message

@@ -6,6 +6,9 @@ result holds a valid plan whenever one exists:
 
 - an exact MILP with a time limit starts from the greedy plan (HiGHS, SCIP;
   CP-SAT hints itself), so the limit does not leave it without an incumbent;
+  ``auto`` starts it from an LNS plan instead on instances of at least
+  :data:`WARM_MIN_TASKS` tasks, and keeps that plan (with the exact method's
+  bound) if the exact search ends worse;
 - a method that raises, ends without a plan (``no_solution``, ``error``) or
   returns a plan that breaks a hard rule falls back to the next method of
   the chain (the LNS with a short budget, then greedy); the failure is in
@@ -38,10 +41,20 @@ if TYPE_CHECKING:
     from tasking.plan import Plan
     from tasking.planner import PlanCallback, Policy, Prepared
 
-__all__ = ["FALLBACKS", "MethodPlanner", "solve"]
+__all__ = ["FALLBACKS", "WARM_MIN_TASKS", "WARM_SHARE", "MethodPlanner", "solve"]
 
 FALLBACKS: tuple[str, ...] = ("lns", "greedy")
 """The chain tried, in order, after the chosen method fails."""
+
+WARM_MIN_TASKS = 30
+"""From this many tasks, ``auto`` starts an exact MILP with a time limit from an LNS plan.
+
+On random 5 x 50 (60 s) the LNS's plans were 0.05-4.6 % better than the plan
+circuit/CP-SAT ended with (bench/results/solve_entry_medium.md); on 3 x 25
+CP-SAT proves the optimum within seconds and needs no start.
+"""
+WARM_SHARE = 0.1
+"""Share of the time limit the starting LNS gets."""
 
 _FALLBACK_SHARE = 0.1  # of the time limit given to the fallback LNS (at least 0.2 s, at most 2 s)
 
@@ -191,6 +204,11 @@ def _run(instance: Instance, request: Request, method: str, presolve_stats: bool
     t0 = time.perf_counter()
     notes: list[str] = []
     bounds: list[float] = []
+    warm = None
+    if method == "auto" and _warm_up(name, feats, request):
+        warm, request = _lns_start(name, instance, request, notes)
+        if warm is not None:
+            reason += f"; started from an LNS plan ({WARM_SHARE:.0%} of the limit)"
     chain = [name, *(f for f in FALLBACKS if f != name)]
     for k, current in enumerate(chain):
         if k and not (is_available(current) and _can(current, replace(feats, done=False))):
@@ -209,7 +227,12 @@ def _run(instance: Instance, request: Request, method: str, presolve_stats: bool
         except Exception as exc:  # a crash of one method must not lose the plan: the next one plans
             notes.append(f"{current} failed: {type(exc).__name__}: {exc}")
             continue
-        if m.capabilities.exact and math.isfinite(plan.bound):
+        # CP-SAT reports 0 as its bound when it ends without a solution: not a proof
+        if (
+            m.capabilities.exact
+            and math.isfinite(plan.bound)
+            and (plan.status.has_plan or plan.backend != "cpsat")
+        ):
             bounds.append(plan.bound)
         problems = _problems(prep, plan)
         if problems:
@@ -217,8 +240,13 @@ def _run(instance: Instance, request: Request, method: str, presolve_stats: bool
             continue
         if not plan.status.has_plan and plan.status.value in ("no_solution", "error"):
             notes.append(f"{current} ended with {plan.status.value}: {plan.message or 'no plan'}")
+            if k == 0 and warm is not None:  # the LNS start is the plan, with the bound proven
+                return _finish(warm, current, reason, notes, bounds, request.mip_rel_gap)
             continue
         why = reason if k == 0 else f"fallback after {name}: {'; '.join(notes)}"
+        if warm is not None and (not plan.status.has_plan or warm.objective < plan.objective - 1e-9):
+            notes.append(f"the plan is the LNS start ({current} ended at {plan.objective:.6g})")
+            plan = warm  # the exact search did not improve on its start: keep it, with the bound
         return _finish(plan, current, why, notes, bounds, request.mip_rel_gap)
     from tasking.plan import Plan, Status
 
@@ -233,6 +261,40 @@ def _run(instance: Instance, request: Request, method: str, presolve_stats: bool
         message="; ".join(notes) or "no method found a plan",
         lapsed=prep.directives.lapsed,
     )
+
+
+def _warm_up(name: str, feats: Features, request: Request) -> bool:
+    """Whether ``auto`` starts the exact MILP ``name`` from an LNS plan (the instance is mid-sized)."""
+    return (
+        METHODS[name].factory is MilpMethod
+        and METHODS[name].capabilities.exact
+        and feats.m >= WARM_MIN_TASKS
+        and request.time_limit is not None
+        and request.start is None
+        and not request.done
+        and _can("lns", feats)
+    )
+
+
+def _lns_start(
+    name: str, instance: Instance, request: Request, notes: list[str]
+) -> tuple[Plan | None, Request]:
+    """Run the LNS for a share of the limit; the request for the rest, starting from its plan."""
+    assert request.time_limit is not None
+    budget = WARM_SHARE * request.time_limit
+    t0 = time.perf_counter()
+    try:
+        warm = get_method("lns").plan(instance, replace(request, time_limit=budget, callback=None))
+    except Exception as exc:  # the exact method then starts from nothing, as without the warm-up
+        notes.append(f"LNS start failed: {type(exc).__name__}: {exc}")
+        return None, request
+    if not warm.status.has_plan:
+        return None, request
+    left = max(0.1 * request.time_limit, request.time_limit - (time.perf_counter() - t0))
+    # HiGHS and SCIP take it as a MIP start; CP-SAT keeps its own route hint (measured: given the
+    # LNS plan as its hint on 5 x 50 it ended without a solution) and the better plan is kept
+    start = dict(warm.routes) if METHODS[name].args[1] != "cpsat" else None
+    return warm, replace(request, start=start, time_limit=left)
 
 
 def _fallback_request(request: Request, t0: float) -> Request:
@@ -250,7 +312,15 @@ def _finish(
     status = plan.status
     gap = plan.gap
     if math.isfinite(bound) and math.isfinite(plan.objective):
-        bound = min(bound, plan.objective)  # a bound above a valid plan's objective is rounding noise
+        if bound > plan.objective + 1e-6 * max(1.0, abs(plan.objective)):
+            notes = [*notes, f"bound {bound:.6g} above a valid plan's objective: discarded"]
+            bound = (
+                plan.bound
+                if plan.bound <= plan.objective + 1e-6 * max(1.0, abs(plan.objective))
+                else math.nan
+            )
+        else:
+            bound = min(bound, plan.objective)  # within the tolerance: rounding noise
         gap = relative_gap(plan.objective, bound)
     if status is Status.OPTIMAL and math.isfinite(gap) and gap > gap_tol + 1e-12:
         status = Status.FEASIBLE  # never optimal with a gap the caller did not accept
