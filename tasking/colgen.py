@@ -232,18 +232,20 @@ def colgen_plan(
         inst,
         named,
         p,
-        status=Status.OPTIMAL if res.proven else Status.FEASIBLE,
         backend="colgen",
         formulation="routes",
         solve_seconds=clock() - t0,
         bound=float("nan") if res.bound is None else res.bound,
         message=msg,
     )
-    violated = _violated(prep.directives, inst, named, p)
-    if violated:  # the gap compares the bound with the objective plus the soft penalties, as it bounds
-        value = res.objective
-        plan = replace(plan, gap=relative_gap(value, plan.bound))
-    return replace(plan, lapsed=prep.directives.lapsed, violated=violated)
+    # the bound bounds the objective plus the soft penalties (res.objective), so the gap compares those
+    return replace(
+        plan,
+        status=Status.OPTIMAL if res.proven else Status.FEASIBLE,
+        gap=relative_gap(res.objective, plan.bound),
+        lapsed=prep.directives.lapsed,
+        violated=_violated(prep.directives, inst, named, p),
+    )
 
 
 def _violated(

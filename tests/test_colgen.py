@@ -14,17 +14,17 @@ from itertools import count
 
 import numpy as np
 import pytest
-from tasking.testing.brute_force import brute_force, is_separable
 from hypothesis import given
-from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 from formulations.routes import MAX_TASKS, route_cost, solve_routes
 from tasking.colgen import colgen_plan
-from tasking.commands import Forbid, Prefer
+from tasking.commands import Group, Prefer
 from tasking.families import generate
 from tasking.instance import Instance, Robot, Task
 from tasking.local_search import UnsupportedCommandError
 from tasking.plan import Status, validate
+from tasking.testing.brute_force import brute_force, is_separable
+from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 PROPERTY = property_settings(40)
 
@@ -70,10 +70,10 @@ def test_time_window_family_matches_cpsat(seed: int) -> None:
     assert ours.backend == "colgen" and ours.formulation == "routes" and "proven optimal" in ours.message
 
 
-def test_hard_commands_are_refused_and_soft_ones_applied() -> None:
+def test_hard_groups_are_refused_and_soft_commands_applied() -> None:
     inst = generate("uniform", 2, 6, 0)
-    with pytest.raises(UnsupportedCommandError, match="does not model hard commands"):
-        colgen_plan(inst, commands=[Forbid(robots=("r1",), tasks=("t1",))])
+    with pytest.raises(UnsupportedCommandError, match="does not model '#0 .*hard group"):
+        colgen_plan(inst, commands=[Group(tasks=("t1", "t2"), min_tasks=2)])
     soft = [Prefer(robots=("r1",), tasks=("t1", "t2"), factor=3.0)]
     plan = colgen_plan(inst, commands=soft)
     from tasking.planner import Planner
