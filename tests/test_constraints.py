@@ -412,7 +412,7 @@ def test_colgen_refuses_constraint_objects_by_name() -> None:
     ):
         colgen_plan(line(), commands=[Precede(before="t1", after="t2")], time_limit=5)
     with pytest.raises(UnsupportedConstraintError, match="methods that can: exact, circuit, lns, portfolio"):
-        colgen_plan(line(), commands=[SameRobot(tasks=("t1", "t2"), hard=False)], time_limit=5)
+        colgen_plan(line(), commands=[Precede(before="t2", after="t1", hard=False)], time_limit=5)
 
 
 @pytest.mark.parametrize("peer", ["ortools", "pyvrp"])
