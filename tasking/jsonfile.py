@@ -45,6 +45,8 @@ def read_json(path: str | Path, error: Callable[[str, str], Exception]) -> Any:
             raw = fh.read(MAX_BYTES + 1)
     except OSError as exc:
         raise error(str(p), f"cannot be read ({exc.strerror or exc})") from None
+    except ValueError:  # a NUL byte in the path
+        raise error(repr(str(p)), "is not a valid file name") from None
     if len(raw) > MAX_BYTES:
         raise error(str(p), f"is larger than {MAX_BYTES // (1024 * 1024)} MiB")
     try:

@@ -140,9 +140,12 @@ class Arena:
         if p.shape[1] not in (2, 3):
             raise ArenaError("points", f"must be (k, 2) or (k, 3) coordinates, got shape {p.shape}")
         rows, cols = self.shape
-        c = np.floor((p[:, 0] - self.origin[0]) / self.cell_size).astype(np.int64)
-        rb = np.floor((p[:, 1] - self.origin[1]) / self.cell_size).astype(np.int64)
-        out = (c < 0) | (c >= cols) | (rb < 0) | (rb >= rows) | ~np.isfinite(p[:, :2]).all(axis=1)
+        # outside before the integer cast: NaN or a huge coordinate would not cast cleanly
+        fc = np.floor((p[:, 0] - self.origin[0]) / self.cell_size)
+        fr = np.floor((p[:, 1] - self.origin[1]) / self.cell_size)
+        out = ~((fc >= 0) & (fc < cols) & (fr >= 0) & (fr < rows))
+        c = np.where(out, 0, fc).astype(np.int64)
+        rb = np.where(out, 0, fr).astype(np.int64)
         if out.any():
             k = int(np.argmax(out))
             raise ArenaError(f"points[{k}]", f"{tuple(p[k])} is outside the arena {self.extent}")
@@ -299,13 +302,19 @@ def arena_from_dict(data: Any, *, source: str = "arena") -> Arena:
     if data.get("levels") is not None:
         shape = (len(grid), len(grid[0]))
         levels = _levels(list(enumerate(data["levels"])), shape, lambda r, c: f"levels[{r}][{c}]")
+    origin = data.get("origin", [0.0, 0.0])
+    if not isinstance(origin, list) or len(origin) != 2:
+        raise ArenaError("origin", f"must be a list of two numbers x y, got {origin!r:.40}")
+    rooms = data.get("rooms", {})
+    if not isinstance(rooms, Mapping):
+        raise ArenaError("rooms", "must be an object of name: [x0, y0, x1, y1]")
     return Arena(
         grid=grid,
         cell_size=data["cell_size"],
-        rooms=data.get("rooms", {}),
+        rooms=rooms,
         starts=starts,
         levels=levels,
-        origin=tuple(data.get("origin", (0.0, 0.0))),
+        origin=tuple(origin),
         name=data.get("name", Path(source).stem),
     )
 
@@ -340,4 +349,6 @@ def load_arena(path: str | Path) -> Arena:
         raise ArenaError(str(p), f"cannot be read ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:
         raise ArenaError(str(p), f"is not UTF-8 text (byte {exc.start})") from None
+    except ValueError:  # a NUL byte in the path
+        raise ArenaError(repr(str(p)), "is not a valid file name") from None
     return parse_arena(text, source=str(p))

@@ -68,7 +68,7 @@ def _terrain_table(
         items: Sequence[Any] = out
     else:
         items = value
-        if len(items) != _NT:
+        if isinstance(items, str) or not isinstance(items, Sequence) or len(items) != _NT:
             raise ArenaError(name, f"needs {_NT} entries, one per terrain class")
     table = []
     for t, v in zip(Terrain, items, strict=True):
@@ -161,4 +161,9 @@ def _number(value: Any, name: str) -> float:
     v = float(value)
     if not math.isfinite(v):
         raise ArenaError(name, "must be finite")
+    if abs(v) > _LIMIT:  # the documented range of arena numbers (tasking.ranges, README)
+        raise ArenaError(name, f"must be within +-{_LIMIT:g}, got {v:g}")
     return v
+
+
+_LIMIT = 1e6

@@ -61,10 +61,18 @@ def _no_constant(name: str) -> Any:
 
 
 def _loads(body: bytes) -> Any:
+    from tasking.jsonfile import check_shape
+
     try:
-        return json.loads(body.decode("utf-8"), parse_constant=_no_constant)
+        data = json.loads(body.decode("utf-8"), parse_constant=_no_constant)
     except (UnicodeDecodeError, ValueError) as exc:
         raise ValueError(f"body: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ValueError("body: nested too deep") from None
+    problem = check_shape(data)
+    if problem:
+        raise ValueError(f"body: {problem}")
+    return data
 
 
 class _Hub:

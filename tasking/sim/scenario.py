@@ -176,7 +176,7 @@ def _fault(raw: Any, where: str) -> Fault:
         "stuck": (RobotStuck, {"time", "robot", "duration"}),
         "lost": (RobotLost, {"time", "robot"}),
     }
-    if kind not in makers:
+    if not isinstance(kind, str) or kind not in makers:
         raise SimError(f"{where}.kind", f"must be one of {', '.join(makers)}, got {kind!r}")
     cls, keys = makers[str(kind)]
     args = {k: v for k, v in d.items() if k != "kind"}
@@ -221,7 +221,7 @@ def _planner(raw: Any) -> PlannerSpec:
 def _rule(raw: Any, where: str) -> tuple[str, Mapping[str, Any]]:
     d = dict(_obj(raw, where))
     name = d.pop("rule", None)
-    if name not in AGENT_RULES:
+    if not isinstance(name, str) or name not in AGENT_RULES:
         raise SimError(f"{where}.rule", f"must be one of {', '.join(AGENT_RULES)}, got {name!r}")
     try:
         _make_rule(str(name), d)  # validates the parameters; runs get fresh rules
@@ -258,10 +258,15 @@ def scenario_from_dict(data: Any, base: Path | None = None) -> Scenario:
         for req in ("id", "type", "start"):
             if req not in r:
                 raise SimError(f"robots[{k}].{req}", "is required")
-        if r["type"] not in types:
+        if not isinstance(r["type"], str) or r["type"] not in types:
             known = ", ".join(types)
             raise SimError(f"robots[{k}].type", f"unknown robot type {r['type']!r}; known: {known}")
-        start = r["start"] if isinstance(r["start"], str) else tuple(r["start"])
+        start = r["start"]
+        if not isinstance(start, str):
+            if not isinstance(start, list) or len(start) != 2:
+                problem = f"must be a start label or a point [x, y], got {start!r:.30}"
+                raise SimError(f"robots[{k}].start", problem)
+            start = tuple(start)
         extra = {key: r[key] for key in ("sensor_radius", "battery_life", "idle_drain") if key in r}
         try:
             robots.append(SimRobot(r["id"], types[r["type"]], start, **extra))
@@ -280,6 +285,8 @@ def scenario_from_dict(data: Any, base: Path | None = None) -> Scenario:
         if unknown:
             raise SimError(f"victims[{k}]", f"unknown field(s) {', '.join(sorted(unknown))}")
         loc = v.get("location")
+        if loc is not None and (not isinstance(loc, list) or len(loc) != 2):
+            raise SimError(f"victims[{k}].location", f"must be a point [x, y], got {loc!r:.40}")
         try:
             victims.append(HiddenVictim(v.get("task"), None if loc is None else (loc[0], loc[1])))
         except SimError as exc:
