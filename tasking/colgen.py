@@ -74,7 +74,8 @@ def _thesis_rule(req: Requirement) -> RouteRule:
             req.label, robots=tuple(map(int, req.robots)), a=tuple(map(int, req.a)), b=tuple(map(int, req.b))
         )
     raise UnsupportedCommandError(
-        f"the routes method does not model '{req.label}' (a hard group couples the routes' counts); "
+        f"the routes method does not model hard commands of this kind: '{req.label}' "
+        "(a hard group couples the routes' counts); "
         "use Planner('circuit', 'cpsat') or Planner('exact', 'highs')"
     )
 

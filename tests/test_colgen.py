@@ -72,7 +72,7 @@ def test_time_window_family_matches_cpsat(seed: int) -> None:
 
 def test_hard_groups_are_refused_and_soft_commands_applied() -> None:
     inst = generate("uniform", 2, 6, 0)
-    with pytest.raises(UnsupportedCommandError, match="does not model '#0 .*hard group"):
+    with pytest.raises(UnsupportedCommandError, match="hard commands of this kind: '#0 .*a hard group"):
         colgen_plan(inst, commands=[Group(tasks=("t1", "t2"), min_tasks=2)])
     soft = [Prefer(robots=("r1",), tasks=("t1", "t2"), factor=3.0)]
     plan = colgen_plan(inst, commands=soft)
