@@ -10,7 +10,10 @@
    chains (10 chains of 3 tasks, lag 0): objective with and without the
    chains at the same time limit, and whether every hard constraint holds.
 
-Run: ``python -m bench.constraints [--quick]`` (results in
+3. Column generation with and without the route kinds of part 1 (no
+   precedences: colgen refuses them), ``--colgen`` (added to the results).
+
+Run: ``python -m bench.constraints [--quick] [--colgen]`` (results in
 ``bench/results/constraints[_quick].md``).
 """
 
@@ -83,6 +86,74 @@ def exact_part(seeds: list[int], n: int, m: int, limit: float) -> list[dict[str,
     return rows
 
 
+def colgen_part(seeds: list[int], n: int, m: int, limit: float) -> list[dict[str, Any]]:
+    """Colgen with and without the route kinds of part 1 (it refuses precedences)."""
+    from tasking.colgen import colgen_plan
+
+    rows = []
+    for family in FAMILIES:
+        for seed in seeds:
+            inst = generate(family, n, m, seed)
+            t0 = time.perf_counter()
+            free = colgen_plan(inst, time_limit=limit)
+            t_free = time.perf_counter() - t0
+            makespan = max(free.completion_times.values(), default=1.0)
+            cmds = [c for c in kinds_for(inst, makespan) if not isinstance(c, Precede)]
+            t1 = time.perf_counter()
+            plan = colgen_plan(inst, commands=cmds, time_limit=limit)
+            t_cons = time.perf_counter() - t1
+            prep = Planner().prepare(inst, cmds)
+            ok = validate(prep.instance, plan, constraints=prep.directives.all_constraints) == []
+            rows.append(
+                {
+                    "family": family,
+                    "seed": seed,
+                    "status_free": free.status.value,
+                    "seconds_free": round(t_free, 3),
+                    "status_kinds": plan.status.value,
+                    "seconds_kinds": round(t_cons, 3),
+                    "ratio": round(t_cons / max(t_free, 1e-3), 2),
+                    "objective_free": round(free.objective, 3),
+                    "objective_kinds": round(plan.objective, 3),
+                    "valid": ok,
+                }
+            )
+            print(rows[-1], flush=True)
+    return rows
+
+
+def colgen_main(quick: bool) -> None:
+    """Part 3 only: appended to (or replaced in) ``bench/results/constraints[_quick].md``."""
+    seeds = [0] if quick else [0, 1, 2]
+    load = Path("/proc/loadavg").read_text().split()[:3]
+    limit = 10.0 if quick else 30.0
+    rows = colgen_part(seeds, 3, 10, limit)
+    load_after = Path("/proc/loadavg").read_text().split()[:3]
+    suffix = "_quick" if quick else ""
+    write_csv(RESULTS / f"constraints{suffix}_colgen.csv", rows)
+    cols = list(rows[0]) if rows else []
+    ratios = [float(r["ratio"]) for r in rows]
+    lines = [
+        f"## 3. Column generation (colgen), 3 x 10, four families (time limit {limit:g} s)",
+        "",
+        f"`python -m bench.constraints --colgen{' --quick' if quick else ''}`; load average before: "
+        f"{' '.join(load)}, after: {' '.join(load_after)} (2 cores shared by 5 sessions).",
+        "Kinds added: those of part 1 without the two precedences (colgen refuses precedences): "
+        "`same_robot` {t4, t5}, `different_robots` {t6, t7}, `route_limit` max_time = 0.8 x the "
+        "unconstrained plan's makespan.",
+        "",
+        *md_table(cols, [[r[c] for c in cols] for r in rows]),
+        "",
+        f"Median ratio: {statistics.median(ratios):.2f}" if ratios else "",
+    ]
+    path = RESULTS / f"constraints{suffix}.md"
+    text = path.read_text(encoding="utf-8") if path.exists() else ""
+    cut = text.find("## 3. Column generation")
+    text = (text[:cut] if cut >= 0 else text).rstrip("\n") + "\n\n"
+    path.write_text(text + "\n".join(lines) + "\n", encoding="utf-8")
+    print("\n".join(lines))
+
+
 def chains(inst: Instance, count: int, length: int) -> list[Precede]:
     ids = [t.id for t in inst.tasks]
     out = []
@@ -124,8 +195,12 @@ def lns_part(seeds: list[int], limit: float) -> list[dict[str, Any]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="1 seed, shorter limits")
+    ap.add_argument("--colgen", action="store_true", help="only part 3 (colgen), added to the results")
     args = ap.parse_args()
     quick = args.quick
+    if args.colgen:
+        colgen_main(quick)
+        return
     seeds = [0] if quick else [0, 1, 2]
     load = Path("/proc/loadavg").read_text().split()[:3]
     exact = exact_part(seeds, 3, 10, 10.0 if quick else 30.0)
