@@ -319,6 +319,10 @@ class CostModel(np.lib.mixins.NDArrayOperatorsMixin):
         args = [np.asarray(x) if isinstance(x, CostModel) else x for x in inputs]
         return getattr(ufunc, method)(*args, **kwargs)
 
+    def copy(self) -> FloatArray:
+        """A writable dense ``(n, m + 1, m)`` copy (small instances), as ``ndarray.copy`` gives."""
+        return np.array(self)
+
     def tolist(self) -> list[Any]:
         """Dense nested lists (small instances)."""
         return np.asarray(self).tolist()  # type: ignore[no-any-return]
