@@ -88,6 +88,9 @@ def _factor(value: Any, name: str) -> float:
     v = float(value)
     if not (v > 0 and math.isfinite(v)):
         raise CommandError(name, f"must be a finite number > 0, got {v!r}")
+    from tasking.ranges import check_number
+
+    check_number(v, "factor", name, CommandError)
     return v
 
 
@@ -227,6 +230,9 @@ class Assign(Command):
             d = self.deadline
             if isinstance(d, bool) or not isinstance(d, int | float) or not (0 <= d < math.inf):
                 raise CommandError("deadline", f"must be a finite time >= 0, got {d!r}")
+            from tasking.ranges import check_number
+
+            check_number(d, "clock", "deadline", CommandError)
             object.__setattr__(self, "deadline", float(d))
         object.__setattr__(self, "factor", _factor(self.factor, "factor"))
 

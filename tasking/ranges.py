@@ -52,6 +52,8 @@ RANGES: dict[str, Range] = {
     "coordinate": Range(-1e6, 1e6),  # locations, arena cell sizes, positions
     "speed": Range(0.0, 1e6, strict_lo=True),  # robot speed (distance per time unit)
     "horizon": Range(1.0, 10_000.0),  # planning horizon p (tasks per robot)
+    "factor": Range(1e-3, 1e3),  # command cost factors (prefer, soft assign/forbid)
+    "route_cost": Range(0.0, 1e10),  # route_limit max_cost (a route's summed costs)
 }
 
 

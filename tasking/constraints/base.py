@@ -149,6 +149,10 @@ class Constraint(Command):
             object.__setattr__(self, "penalty", float(self.default_penalty))
         elif not (p > 0 and p < float("inf")):
             raise CommandError("penalty", f"must be a finite number > 0, got {p!r}")
+        else:
+            from tasking.ranges import check_number
+
+            check_number(p, "revenue", "penalty", CommandError)  # a soft form's price, like a revenue
         if not isinstance(self.hard, bool):
             raise CommandError("hard", "must be true or false")
 

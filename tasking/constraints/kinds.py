@@ -65,12 +65,15 @@ def _task_set(value: Any, name: str = "tasks") -> tuple[str, ...]:
     return out
 
 
-def _number(value: Any, name: str, *, positive: bool = False) -> float:
+def _number(value: Any, name: str, kind: str, *, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise CommandError(name, f"must be a finite number, got {value!r}")
     v = float(value)
     if v < 0 or (positive and v == 0):
         raise CommandError(name, f"must be {'> 0' if positive else '>= 0'}, got {v:g}")
+    from tasking.ranges import check_number
+
+    check_number(v, kind, name, CommandError)  # the documented range (README)
     return v
 
 
@@ -108,7 +111,7 @@ class Precede(Constraint):
                 raise CommandError(name, f"must be a task id, got {v!r}")
         if self.before == self.after:
             raise CommandError("after", "must differ from before")
-        object.__setattr__(self, "lag", _number(self.lag, "lag"))
+        object.__setattr__(self, "lag", _number(self.lag, "lag", "time"))
 
     def describe(self) -> str:
         lag = f" by at least {self.lag:g}" if self.lag else ""
@@ -298,9 +301,9 @@ class RouteLimit(Constraint):
         if self.max_cost is None and self.max_time is None:
             raise CommandError("max_cost", "a route limit needs max_cost, max_time or both")
         if self.max_cost is not None:
-            object.__setattr__(self, "max_cost", _number(self.max_cost, "max_cost"))
+            object.__setattr__(self, "max_cost", _number(self.max_cost, "max_cost", "route_cost"))
         if self.max_time is not None:
-            object.__setattr__(self, "max_time", _number(self.max_time, "max_time"))
+            object.__setattr__(self, "max_time", _number(self.max_time, "max_time", "clock"))
         if self.robots is not None:
             if isinstance(self.robots, str) or not isinstance(self.robots, Sequence) or not self.robots:
                 raise CommandError("robots", f"must be a non-empty list of robot ids, got {self.robots!r}")
