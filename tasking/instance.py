@@ -381,9 +381,6 @@ class Instance:
                 "tasks": {t.id: k for k, t in enumerate(tasks)},
             },
         )
-        from tasking.ranges import check_instance  # here: ranges imports this module
-
-        check_instance(self)
 
     def _scalars(self) -> tuple[object, ...]:
         return (

@@ -16,6 +16,7 @@ import numpy as np
 
 from tasking.instance import CostModel, Instance, InstanceError, Robot, Task, geometric_costs
 from tasking.jsonfile import read_json
+from tasking.ranges import check_instance, check_task
 
 __all__ = [
     "instance_from_dict",
@@ -55,7 +56,9 @@ def task_from_dict(data: Any, where: str = "task") -> Task:
     fields = dict(t)
     if "t_max" in fields:
         fields["t_max"] = _t_max(fields["t_max"], f"{where}.t_max")
-    return Task(**fields)
+    task = Task(**fields)
+    check_task(task)  # the documented ranges of a file's numbers (tasking.ranges)
+    return task
 
 
 def task_to_dict(t: Task) -> dict[str, Any]:
@@ -107,7 +110,7 @@ def instance_from_dict(data: Any) -> Instance:
             kwargs[key] = top[key]
     if "times" in kwargs and "costs" not in kwargs:
         raise InstanceError("times", "given without costs")
-    return Instance(
+    inst = Instance(
         robots=tuple(robots),
         tasks=tuple(tasks),
         t_now=top.get("t_now", 0.0),
@@ -115,6 +118,8 @@ def instance_from_dict(data: Any) -> Instance:
         name=top.get("name", "instance"),
         **kwargs,
     )
+    check_instance(inst)  # the documented ranges of a file's numbers (tasking.ranges)
+    return inst
 
 
 def load_instance(path: str | Path) -> Instance:

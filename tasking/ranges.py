@@ -5,7 +5,10 @@ CP-SAT scale times by 1000 and costs by up to 10^6 into 64-bit integers, and sum
 terms must stay far below 2^63 (and below 2^53, where floats hold integers exactly).  A value
 beyond its range is refused with the field named instead of overflowing inside a solver.
 
-The table (``RANGES``) is what the README's file-format sections show.
+The table (``RANGES``) is what the README's file-format sections show.  The checks run where files
+are read (:func:`tasking.io.instance_from_dict`, :func:`tasking.io.task_from_dict`, the command
+parsers): instances derived inside the library (a preference factor applied to the costs) may go
+beyond the file ranges, and the peers' integer scaling refuses what it cannot hold by name.
 """
 
 from __future__ import annotations
@@ -16,9 +19,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from tasking.instance import Instance
+    from tasking.instance import Instance, Task
 
-__all__ = ["RANGES", "Range", "check_instance", "check_number"]
+__all__ = ["RANGES", "Range", "check_instance", "check_number", "check_task"]
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,20 @@ def _check_matrix(arr: Any, kind: str, name: str, robot_ids: list[str]) -> None:
         raise InstanceError(f"{name}.{robot_ids[i]}[{a}][{b}]", f"must be <= {hi:g}, got {arr[i, a, b]:g}")
 
 
+def check_task(t: Task) -> None:
+    """Every number of task ``t`` inside its documented range (raises ``InstanceError`` naming it)."""
+    from tasking.instance import InstanceError
+
+    name = f"task {t.id}"
+    check_number(t.revenue, "revenue", f"{name}.revenue", InstanceError)
+    check_number(t.t_min, "clock", f"{name}.t_min", InstanceError)
+    if math.isfinite(t.t_max):
+        check_number(t.t_max, "clock", f"{name}.t_max", InstanceError)
+    check_number(t.service_time, "time", f"{name}.service_time", InstanceError)
+    for k, v in enumerate(t.location or ()):
+        check_number(v, "coordinate", f"{name}.location[{k}]", InstanceError)
+
+
 def check_instance(inst: Instance) -> None:
     """Every number of ``inst`` inside its documented range (raises ``InstanceError`` naming it)."""
     from tasking.instance import InstanceError
@@ -83,14 +100,7 @@ def check_instance(inst: Instance) -> None:
         for k, v in enumerate(r.location or ()):
             check_number(v, "coordinate", f"robot {r.id}.location[{k}]", InstanceError)
     for t in inst.tasks:
-        name = f"task {t.id}"
-        check_number(t.revenue, "revenue", f"{name}.revenue", InstanceError)
-        check_number(t.t_min, "clock", f"{name}.t_min", InstanceError)
-        if math.isfinite(t.t_max):
-            check_number(t.t_max, "clock", f"{name}.t_max", InstanceError)
-        check_number(t.service_time, "time", f"{name}.service_time", InstanceError)
-        for k, v in enumerate(t.location or ()):
-            check_number(v, "coordinate", f"{name}.location[{k}]", InstanceError)
+        check_task(t)
     check_number(inst.t_now, "clock", "t_now", InstanceError)
     check_number(inst.alpha_idle, "penalty", "penalties.idle", InstanceError)
     check_number(inst.alpha_late, "penalty", "penalties.late", InstanceError)
