@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
+
+from hypothesis import settings
+
+# CI runs derandomized (the same examples every run): HYPOTHESIS_PROFILE=ci, or CI set
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default"))
 
 _HERE = str(Path(__file__).resolve().parent)
 if _HERE not in sys.path:
