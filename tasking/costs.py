@@ -538,7 +538,9 @@ def instant_costs(instance: Instance) -> FloatArray:
         A fresh, writable copy.  A move of cost 0 (a task exactly at a robot's position) is
         given ``ZERO_COST`` instead: 0 is reserved for a supervisor assignment (thesis 5.3.3).
     """
-    return _lift_zero(instance.costs[:, 0, :])
+    C = np.array(instance.costs[:, 0, :], dtype=np.float64)
+    C[C == 0] = ZERO_COST
+    return C
 
 
 ZERO_COST = 1e-9
