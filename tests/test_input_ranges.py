@@ -150,3 +150,32 @@ def test_a_task_added_at_a_robots_start_is_done_and_the_mission_goes_on():
     res = run_sim(world, config=CFG, allocator="greedy", supervisors=[script], clock=clock())
     assert res.finished == "complete" and res.invalid_steps == ()
     assert res.executed["w"][0] == "x0"
+
+
+def test_penalties_with_decimals_that_overflow_the_peers_integers_are_refused_by_name(tmp_path, capsys):
+    # 9999.999 needs the penalty scale q = 1000: with a 1e7 horizon of times the scaled lateness
+    # terms pass 2^53, which the peers' integers do not hold exactly: refused before any cast
+    doc = _inst(penalties__idle=9999.999, penalties__late=9999.999)
+    for t in doc["tasks"]:
+        t["t_max"] = 1e7
+        t["t_min"] = 1e7
+    (tmp_path / "i.json").write_text(json.dumps(doc))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rc = main(["anytime", str(tmp_path / "i.json"), "--method", "pyvrp", "--time-limit", "0.2"])
+    err = capsys.readouterr().err
+    assert rc == 1 and err.startswith("tasking: error: penalties: ") and "integer range" in err
+
+
+def test_a_victim_far_outside_the_arena_is_a_named_error_without_warnings(tmp_path):
+    from tasking.sim import SimError, load_scenario
+
+    doc = json.loads((ROOT / "instances" / "scenarios" / "two_rooms.json").read_text())
+    doc["arena"] = str(ROOT / "instances" / "arenas" / "two_rooms.txt")
+    doc["tasks"] = str(ROOT / "instances" / "two_rooms.json")
+    for loc in ([1e308, 0.0], [math.nan, 1.0]):
+        (tmp_path / "s.json").write_text(json.dumps({**doc, "victims": [{"location": loc}]}))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # the cast of a NaN/huge cell index warned
+            with pytest.raises(SimError, match="outside the arena|must be finite"):
+                load_scenario(tmp_path / "s.json")

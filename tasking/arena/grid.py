@@ -141,8 +141,9 @@ class Arena:
             raise ArenaError("points", f"must be (k, 2) or (k, 3) coordinates, got shape {p.shape}")
         rows, cols = self.shape
         # outside before the integer cast: NaN or a huge coordinate would not cast cleanly
-        fc = np.floor((p[:, 0] - self.origin[0]) / self.cell_size)
-        fr = np.floor((p[:, 1] - self.origin[1]) / self.cell_size)
+        with np.errstate(over="ignore", invalid="ignore"):  # inf/NaN land outside below
+            fc = np.floor((p[:, 0] - self.origin[0]) / self.cell_size)
+            fr = np.floor((p[:, 1] - self.origin[1]) / self.cell_size)
         out = ~((fc >= 0) & (fc < cols) & (fr >= 0) & (fr < rows))
         c = np.where(out, 0, fc).astype(np.int64)
         rb = np.where(out, 0, fr).astype(np.int64)
