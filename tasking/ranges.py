@@ -57,6 +57,7 @@ RANGES: dict[str, Range] = {
     "horizon": Range(1.0, 10_000.0),  # planning horizon p (tasks per robot)
     "factor": Range(1e-3, 1e3),  # command cost factors (prefer, soft assign/forbid)
     "route_cost": Range(0.0, 1e10),  # route_limit max_cost (a route's summed costs)
+    "period": Range(1e-3, 1e7),  # scenario config periods (sign of life, battery, revisits)
 }
 
 

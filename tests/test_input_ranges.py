@@ -179,3 +179,15 @@ def test_a_victim_far_outside_the_arena_is_a_named_error_without_warnings(tmp_pa
             warnings.simplefilter("error")  # the cast of a NaN/huge cell index warned
             with pytest.raises(SimError, match="outside the arena|must be finite"):
                 load_scenario(tmp_path / "s.json")
+
+
+def test_a_scenario_period_too_short_to_ever_end_is_refused(tmp_path):
+    # a sign-of-life period of 1e-300 s ran the simulator to its step limit with nothing done
+    from tasking.sim import SimError, load_scenario
+
+    doc = json.loads((ROOT / "instances" / "scenarios" / "two_rooms.json").read_text())
+    doc["arena"] = str(ROOT / "instances" / "arenas" / "two_rooms.txt")
+    doc["tasks"] = str(ROOT / "instances" / "two_rooms.json")
+    (tmp_path / "s.json").write_text(json.dumps({**doc, "config": {"sign_of_life_period": 1e-300}}))
+    with pytest.raises(SimError, match=r"config.sign_of_life_period: must be >= 0.001"):
+        load_scenario(tmp_path / "s.json")

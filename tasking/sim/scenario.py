@@ -47,6 +47,7 @@ from tasking.commands import Command, CommandError, commands_from_json
 from tasking.instance import InstanceError, Task
 from tasking.io import load_instance, task_from_dict
 from tasking.jsonfile import read_json
+from tasking.ranges import check_number
 from tasking.sim.faults import Fault, RobotLost, RobotStuck, SensorFailure
 from tasking.sim.supervisors import (
     CorrectVictimPositions,
@@ -294,6 +295,11 @@ def scenario_from_dict(data: Any, base: Path | None = None) -> Scenario:
     world = World(arena, robots, tasks, victims)
     faults = tuple(_fault(f, f"faults[{k}]") for k, f in enumerate(_list(d.get("faults", []), "faults")))
     cfg_raw = dict(_obj(d.get("config", {}), "config"))
+    for key, value in cfg_raw.items():  # the documented ranges (README): a period of 1e-300 never ends
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            periodic = key in ("revisit_interval", "sign_of_life_period", "battery_period")
+            kind = "period" if periodic else "time"
+            check_number(value, kind, f"config.{key}", SimError)
     try:
         config = SimConfig(**cfg_raw)
     except TypeError as exc:
