@@ -268,7 +268,9 @@ def test_every_method_plans_identically_on_both_forms(seed: int) -> None:
             continue
         a = solve(shared, method=name, time_limit=5.0, seed=0)
         b = solve(alone, method=name, time_limit=5.0, seed=0)
+        assert not validate(shared, a) and not validate(alone, b), name
+        if name == "lns":  # wall-clock budget: compared with an injected clock in _same_plans
+            continue
         assert a.objective == pytest.approx(b.objective, abs=1e-6), name
         if name in ("greedy", "exact/highs", "circuit/cpsat"):
             assert a.routes == b.routes, name
-        assert not validate(shared, a) and not validate(alone, b), name
