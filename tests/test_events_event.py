@@ -71,7 +71,7 @@ def events(draw: st.DrawFn, depth: int = 1) -> Event:
         subs = tuple(draw(st.lists(events(depth=depth - 1), max_size=2)))
     return Event(
         type=draw(event_type),
-        time=draw(finite),
+        time=draw(st.floats(-1e12, 1e12)),  # the documented range of event times
         robot=draw(robot),
         criticality=draw(st.sampled_from(list(Criticality))),
         tags=draw(tags),

@@ -191,3 +191,13 @@ def test_a_scenario_period_too_short_to_ever_end_is_refused(tmp_path):
     (tmp_path / "s.json").write_text(json.dumps({**doc, "config": {"sign_of_life_period": 1e-300}}))
     with pytest.raises(SimError, match=r"config.sign_of_life_period: must be >= 0.001"):
         load_scenario(tmp_path / "s.json")
+
+
+def test_an_event_time_beyond_the_range_is_refused_instead_of_hanging_the_replay(tmp_path, capsys):
+    # at 1e308 s, time + a period == time: the replay of this one event never ended
+    (tmp_path / "s.jsonl").write_text(
+        '{"type": "robot.pose", "time": 1e308, "robot": "ugv1", "location": [1, -1]}\n'
+    )
+    rules = str(ROOT / "instances" / "events" / "usar_rules.json")
+    assert main(["events", "replay", str(tmp_path / "s.jsonl"), "--rules", rules]) == 1
+    assert "line 1: time: must be within +-1e+12 s, got 1e+308" in capsys.readouterr().err

@@ -376,7 +376,10 @@ class Event:
 
     def __post_init__(self) -> None:
         check_event_type(self.type, "type")
-        object.__setattr__(self, "time", check_number(self.time, "time"))
+        time = check_number(self.time, "time")
+        if abs(time) > MAX_TIME:  # beyond, time + a period == time and a periodic check never ends
+            raise EventError("time", f"must be within +-{MAX_TIME:g} s, got {time:g}")
+        object.__setattr__(self, "time", time)
         check_name(self.robot, "robot")
         if not isinstance(self.criticality, Criticality):
             object.__setattr__(self, "criticality", Criticality.parse(self.criticality))
@@ -570,6 +573,10 @@ def event_from_dict(obj: Any, where: str = "") -> Event:
         return Event(**o)
     except EventError as exc:
         raise EventError(pre + exc.field, exc.problem) from None
+
+
+MAX_TIME = 1e12
+"""Largest event time magnitude in seconds (epoch seconds fit; the README's numeric ranges)."""
 
 
 def event_to_json(ev: Event) -> str:
