@@ -32,8 +32,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from tasking.allocators import ALLOCATOR_NAMES, Assignment, get_allocator
 from tasking.command_log import CommandLog
 from tasking.commands import CommandError, load_commands
@@ -99,18 +97,11 @@ def assignment_report(
     Raises
     ------
     InstanceError, CommandError, ValueError
-        Bad input, naming the problem (a row-0 cost of 0 is refused: thesis
-        5.3.3 needs costs > 0, and 0 marks a supervisor assignment).
+        Bad input, naming the problem (a row-0 cost of 0, a task at the
+        robot's position, counts as ``tasking.costs.ZERO_COST``).
     """
     edited = log.apply_edits(instance).instance
     row0 = instant_costs(edited)
-    zero = np.argwhere(row0 <= 0)
-    if zero.size:
-        i, j = (int(v) for v in zero[0])
-        raise InstanceError(
-            f"costs.{edited.robots[i].id}[0][{j}]",
-            "must be > 0 for instantaneous assignment (thesis 5.3.3; 0 marks a supervisor assignment), got 0",
-        )
     kept_ids = {t.id for t in edited.tasks}
     deleted = [t.id for t in instance.tasks if t.id not in kept_ids]
     pipe = instant_pipeline(edited, log, done=deleted, costs=row0)

@@ -198,10 +198,6 @@ def test_shipped_instance(capsys):
     [
         (lambda tmp: ["missing.json"], "missing.json: cannot be read"),
         (
-            lambda tmp: [instance_file(tmp, {"r0": [1.0, 0.0, 1.0, 1.0]})],
-            "inst.json: costs.r0[0][1]: must be > 0 for instantaneous assignment",
-        ),
-        (
             lambda tmp: [instance_file(tmp), "--commands", commands_file(tmp, [{"kind": "teleport"}])],
             "commands[0].kind: unknown kind 'teleport'",
         ),
