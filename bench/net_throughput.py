@@ -1,4 +1,4 @@
-"""Events per second through Zenoh between two processes, and latency from a robot's event to the supervisor's log.
+"""Events per second through Zenoh between two processes, and latency from a robot's event to the log.
 
 Run from the repository root::
 
@@ -57,7 +57,8 @@ class Flood:
         due = self.n if self.rate <= 0 else min(self.n, int((now - self.t0) * self.rate) + 1)
         due = min(due, self.k + 2000)
         while self.k < due:
-            evs.append(Event(type="bench.tick", time=t, robot="uav1", params={"k": self.k, "wall": time.time()}))
+            params = {"k": self.k, "wall": time.time()}
+            evs.append(Event(type="bench.tick", time=t, robot="uav1", params=params))
             self.k += 1
         return evs
 

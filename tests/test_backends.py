@@ -24,10 +24,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from tasking.testing.brute_force import brute_force
 from hypothesis import given
 from hypothesis import strategies as st
-from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 from formulations.model import Block, MilpModel, ModelBuilder
 from tasking.backends import (
@@ -43,6 +41,8 @@ from tasking.instance import Instance
 from tasking.io import load_instance
 from tasking.plan import Plan, Status, evaluate, validate
 from tasking.planner import PlanIncumbent, Planner
+from tasking.testing.brute_force import brute_force
+from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 ROOT = Path(__file__).resolve().parent.parent
 INSTANCES = ROOT / "instances"

@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 from formulations.circuit import CircuitFormulation, CircuitModel, route_objective
 from formulations.exact import ExactFormulation
@@ -31,6 +30,7 @@ from tasking.backends.highs import HighsBackend
 from tasking.instance import Instance, Robot, Task
 from tasking.io import load_instance
 from tasking.plan import Status, evaluate
+from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 pytest.importorskip("ortools.sat.python.cp_model")
 

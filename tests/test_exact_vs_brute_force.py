@@ -13,14 +13,20 @@ import math
 
 import numpy as np
 import pytest
-from tasking.testing.brute_force import brute_force
 from hypothesis import given, settings
-from tasking.testing.strategies import instances, property_settings, thesis_big_m_ok, thesis_instances, time_window_instances
 
 from tasking.backends import SolveOptions
 from tasking.instance import Instance, Robot, Task
 from tasking.plan import Plan, Status, evaluate, validate
 from tasking.planner import solve
+from tasking.testing.brute_force import brute_force
+from tasking.testing.strategies import (
+    instances,
+    property_settings,
+    thesis_big_m_ok,
+    thesis_instances,
+    time_window_instances,
+)
 
 OPTIONS = SolveOptions(presolve_stats=False)
 INF = math.inf

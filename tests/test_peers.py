@@ -10,9 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
-from tasking.testing.brute_force import brute_force, feasible_routes
 from hypothesis import HealthCheck, given, settings
-from tasking.testing.strategies import instances, time_window_instances
 
 from tasking.commands import Assign, Command, ExcludeSequence, Forbid, Group
 from tasking.families import generate
@@ -21,6 +19,8 @@ from tasking.io import load_instance
 from tasking.peers import PEERS, PeerError, PeerUnavailableError, peer_available, solve_peer
 from tasking.plan import Status, evaluate, validate
 from tasking.planner import Planner
+from tasking.testing.brute_force import brute_force, feasible_routes
+from tasking.testing.strategies import instances, time_window_instances
 
 ROOT = Path(__file__).resolve().parent.parent
 TL = 0.3  # seconds per solve: both peers search until the limit
