@@ -199,8 +199,11 @@ def test_a_cut_link_loses_nothing_and_counts_nothing_twice(robots: Robots, tmp_p
             committed, pending = box.next_seq - 1, len(box)
             box.close()
             seqs = [e["params"]["seq"] for e in sup.events(robot=r) if "seq" in e["params"]]
-            # every committed event that was acknowledged is in the log exactly once, in order
-            assert seqs == list(range(1, committed - pending + 1)), (r, committed, pending, seqs[-5:])
+            # every event is in the log at most once and in order, and every acknowledged one is there; the
+            # newest may be logged while its ack is still on the way when the robot is stopped (it stays in
+            # the outbox, and a resend would be dropped as a duplicate)
+            assert seqs == list(range(1, len(seqs) + 1)), (r, seqs[-5:])
+            assert committed - pending <= len(seqs) <= committed, (r, committed, pending, len(seqs))
             assert committed > 0
         assert sum(ln.duplicates for ln in sup.link.robots.values()) >= 0
     finally:
