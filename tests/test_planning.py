@@ -118,6 +118,8 @@ AUTO_TABLE = [
     (Features(*LARGE), "portfolio", "large"),
     (Features(*LARGE, time_windows=True, hard_kinds=frozenset({"Assign"})), "portfolio", "large"),
     (Features(*LARGE, hard_kinds=frozenset({"Group"})), "exact/highs", "fallback"),
+    (Features(100, 2000), "lns", "large-one-core"),  # PyVRP's dense matrices would not fit in memory
+    (Features(50, 631), "portfolio", "large"),  # 50 x 632 x 631 moves, just inside the limit
     (Features(*LARGE, done=True), "exact/highs", "fallback"),
 ]
 

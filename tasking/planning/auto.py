@@ -23,10 +23,24 @@ from typing import Any
 
 from tasking.planning.registry import COLGEN_MAX_TASKS, METHODS, TAKES_DONE, is_available
 
-__all__ = ["EXACT_MAX_TASKS", "RULES", "Choice", "Features", "Rule", "choose", "features"]
+__all__ = [
+    "EXACT_MAX_TASKS",
+    "PORTFOLIO_MAX_MOVES",
+    "RULES",
+    "Choice",
+    "Features",
+    "Rule",
+    "choose",
+    "features",
+]
 
 EXACT_MAX_TASKS = COLGEN_MAX_TASKS
 """Up to this many tasks ``auto`` plans with an exact method; above it with the LNS or the portfolio."""
+
+PORTFOLIO_MAX_MOVES = 20_000_000
+"""Above this many robot moves ``n (m + 1) m`` the portfolio is not chosen: its peer (PyVRP) still takes
+dense per-robot integer matrices, several arrays of that size (100 x 2000 would need over 13 GB),
+while the LNS reads the shared per-type costs."""
 
 
 @dataclass(frozen=True)
@@ -106,6 +120,10 @@ def _small(f: Features) -> bool:
     return f.m <= EXACT_MAX_TASKS
 
 
+def _peer_fits(f: Features) -> bool:
+    return f.n * (f.m + 1) * f.m <= PORTFOLIO_MAX_MOVES
+
+
 RULES: tuple[Rule, ...] = (
     Rule(
         "policy-needs-milp",
@@ -134,7 +152,7 @@ RULES: tuple[Rule, ...] = (
     ),
     Rule(
         "large",
-        lambda f: _can("portfolio", f) and is_available("pyvrp"),
+        lambda f: _can("portfolio", f) and is_available("pyvrp") and _peer_fits(f),
         "portfolio",
         "large: the portfolio (LNS + PyVRP, two cores) gave the best 10 s plans on 10 x 100 and 20 x 200",
     ),
@@ -142,7 +160,7 @@ RULES: tuple[Rule, ...] = (
         "large-one-core",
         lambda f: _can("lns", f),
         "lns",
-        "large, PyVRP not installed: the LNS",
+        "large, PyVRP not installed or the instance too large for its dense matrices: the LNS",
     ),
     Rule(
         "fallback",
