@@ -161,22 +161,14 @@ class Precede(Constraint):
 
 
 @dataclass(frozen=True)
-class SameRobot(Constraint):
-    """The scheduled tasks of ``tasks`` are all on one robot.
+class _TaskSet(Constraint):
+    """A constraint over a set of at least two tasks (done ones drop out; it lapses below two)."""
 
-    Done tasks are dropped from the set; it lapses when fewer than two remain.
-    """
-
-    kind: ClassVar[str] = "same_robot"
-    default_penalty: ClassVar[float] = 50.0
     tasks: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
         object.__setattr__(self, "tasks", _task_set(self.tasks))
-
-    def describe(self) -> str:
-        return f"{', '.join(self.tasks)} on one robot" + ("" if self.hard else " (soft)")
 
     def task_ids(self) -> tuple[str, ...]:
         return self.tasks
@@ -187,6 +179,23 @@ class SameRobot(Constraint):
             if t not in live and t not in done:
                 raise CommandError(f"'{self.label}'", f"unknown task {t!r}")
         return f"{self.label}: fewer than two of its tasks remain" if len(live) < 2 else None
+
+    def _live_indices(self, instance: Instance) -> tuple[int, ...]:
+        return tuple(instance.task_index(t) for t in _live(instance, self.tasks))
+
+
+@dataclass(frozen=True)
+class SameRobot(_TaskSet):
+    """The scheduled tasks of ``tasks`` are all on one robot.
+
+    Done tasks are dropped from the set; it lapses when fewer than two remain.
+    """
+
+    kind: ClassVar[str] = "same_robot"
+    default_penalty: ClassVar[float] = 50.0
+
+    def describe(self) -> str:
+        return f"{', '.join(self.tasks)} on one robot" + ("" if self.hard else " (soft)")
 
     def _counts(self, routes: Routes) -> list[int]:
         on = _where(routes)
@@ -209,18 +218,18 @@ class SameRobot(Constraint):
     def requirements(self, instance: Instance) -> Sequence[Requirement]:
         from formulations.requirements import SameRobotReq
 
-        live = tuple(instance.task_index(t) for t in _live(instance, self.tasks))
+        live = self._live_indices(instance)
         return [SameRobotReq(label=self.label, tasks=live, slack=self.slack)]
 
     def route_rules(self, instance: Instance) -> Sequence[Any]:
         from formulations.routes import SameRouteRule
 
-        live = tuple(instance.task_index(t) for t in _live(instance, self.tasks))
+        live = self._live_indices(instance)
         return [SameRouteRule(label=self.label, tasks=live, slack=self.slack)]
 
 
 @dataclass(frozen=True)
-class DifferentRobots(Constraint):
+class DifferentRobots(_TaskSet):
     """No robot does two tasks of ``tasks``.
 
     Done tasks are dropped from the set; it lapses when fewer than two remain.
@@ -228,24 +237,9 @@ class DifferentRobots(Constraint):
 
     kind: ClassVar[str] = "different_robots"
     default_penalty: ClassVar[float] = 50.0
-    tasks: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        object.__setattr__(self, "tasks", _task_set(self.tasks))
 
     def describe(self) -> str:
         return f"{', '.join(self.tasks)} on different robots" + ("" if self.hard else " (soft)")
-
-    def task_ids(self) -> tuple[str, ...]:
-        return self.tasks
-
-    def lapse(self, instance: Instance, done: Collection[str]) -> str | None:
-        live = _live(instance, self.tasks)
-        for t in self.tasks:
-            if t not in live and t not in done:
-                raise CommandError(f"'{self.label}'", f"unknown task {t!r}")
-        return f"{self.label}: fewer than two of its tasks remain" if len(live) < 2 else None
 
     def _extra(self, routes: Routes) -> dict[str, int]:
         mine = set(self.tasks)
@@ -268,13 +262,13 @@ class DifferentRobots(Constraint):
     def requirements(self, instance: Instance) -> Sequence[Requirement]:
         from formulations.requirements import DifferentRobotsReq
 
-        live = tuple(instance.task_index(t) for t in _live(instance, self.tasks))
+        live = self._live_indices(instance)
         return [DifferentRobotsReq(label=self.label, tasks=live, slack=self.slack)]
 
     def route_rules(self, instance: Instance) -> Sequence[Any]:
         from formulations.routes import OnePerRouteRule
 
-        live = tuple(instance.task_index(t) for t in _live(instance, self.tasks))
+        live = self._live_indices(instance)
         return [OnePerRouteRule(label=self.label, tasks=live, slack=self.slack)]
 
     def route_ok(self, instance: Instance, robot: str, route: Sequence[str]) -> bool | None:
