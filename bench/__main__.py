@@ -17,6 +17,7 @@ solvers did), 2 bad input (one line on stderr naming the problem).  See
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -125,6 +126,10 @@ def _main(argv: list[str] | None) -> int:
     from bench.harness.executor import make_executor
     from bench.harness.sweep import run_suite
 
+    if args.dask and importlib.util.find_spec("distributed") is None:  # one line, not a traceback
+        return _fail(
+            f"--dask {args.dask}: needs dask.distributed, which is not installed: pip install 'tasking[dask]'"
+        )
     try:
         executor = make_executor(args.workers, args.dask)
     except (OSError, ValueError, TimeoutError) as exc:

@@ -13,7 +13,7 @@ square, task type ``explore`` or ``victim``, costs = Euclidean distance
 occurs).  Each gets 0-3 supervisor commands drawn from: prefer or defer a
 task type (factor 0.5 or 2, all robots or one), forbid a robot a task type
 or a task (hard), assign a task to a robot (hard), interrupt a robot and
-assign it a task.  :func:`tasking.costs.instant_pipeline` turns them into
+assign it a task.  :func:`tasking.allocation.modifiers.instant_pipeline` turns them into
 modified costs (conflicting commands refused), and the optimum
 (``hungarian``: most finite pairs, then least total cost) is compared with
 ``greedy`` and ``auction`` - and, for information, the ``priority`` role
@@ -38,9 +38,9 @@ from typing import Any
 import numpy as np
 
 from bench._common import RESULTS, header, md_table, write_csv
-from tasking.allocators import get_allocator
+from tasking.allocation.allocators import get_allocator
+from tasking.allocation.modifiers import instant_pipeline
 from tasking.commands import Assign, Command, Forbid, Interrupt, Prefer
-from tasking.costs import instant_pipeline
 from tasking.instance import Instance, Robot, Task
 
 ROBOTS = (2, 3)

@@ -20,9 +20,10 @@ import numpy as np
 from bench._common import RESULTS, fmt, header, md_table, median_time, write_csv
 from formulations import get_formulation
 from tasking.commands import Assign, ExcludeSequence, Forbid, Group, Prefer
+from tasking.commands.application import prepare
 from tasking.instance import Instance, Robot, Task
 from tasking.io import load_instance
-from tasking.planner import Planner
+from tasking.planning.milp import Planner
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -72,7 +73,7 @@ def extend_rows(quick: bool) -> tuple[list[dict], list[str]]:
     rows, lines = [], []
     for name, inst, p in cases:
         cmds = fifty_commands(inst)
-        prep = Planner().prepare(inst, cmds)
+        prep = prepare(inst, cmds)
         data = prep.instance.arrays(p)
         for fname in ("exact", "thesis"):
             form = get_formulation(fname)
@@ -80,7 +81,7 @@ def extend_rows(quick: bool) -> tuple[list[dict], list[str]]:
             med, runs, model = median_time(
                 lambda f=form, b=base, d=data, r=prep.requirements: f.extend(d, b, r), 5
             )
-            t_prep, _, _ = median_time(lambda i=inst, c=cmds: Planner().prepare(i, c), 5)
+            t_prep, _, _ = median_time(lambda i=inst, c=cmds: prepare(i, c), 5)
             rows.append(
                 {
                     "case": name,

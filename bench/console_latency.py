@@ -300,8 +300,8 @@ def screenshot(path: Path, at: float = 30.0, speed: float = 4.0) -> float:
     """The shipped robocup2009 scenario mid-mission, task 7 assigned to the UAV through the page; its time."""
     from playwright.sync_api import sync_playwright
 
-    from tasking.backends import SolveOptions
-    from tasking.planner import Planner
+    from tasking.planning.backends import SolveOptions
+    from tasking.planning.milp import Planner
     from tasking.sim import load_scenario
     from tasking.sim.live import LiveMission
 

@@ -26,13 +26,14 @@ from pathlib import Path
 from typing import Any
 
 from bench._common import RESULTS, header, md_table, write_csv
-from tasking.backends import SolveOptions
+from tasking.commands.application import prepare
 from tasking.constraints import DifferentRobots, Precede, RouteLimit, SameRobot
 from tasking.families import FAMILIES, generate
 from tasking.instance import Instance
-from tasking.local_search import anytime_plan
 from tasking.plan import validate
-from tasking.planner import Planner
+from tasking.planning.backends import SolveOptions
+from tasking.planning.lns import lns_plan
+from tasking.planning.milp import Planner
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -88,7 +89,7 @@ def exact_part(seeds: list[int], n: int, m: int, limit: float) -> list[dict[str,
 
 def colgen_part(seeds: list[int], n: int, m: int, limit: float) -> list[dict[str, Any]]:
     """Colgen with and without the route kinds of part 1 (it refuses precedences)."""
-    from tasking.colgen import colgen_plan
+    from tasking.planning.colgen import colgen_plan
 
     rows = []
     for family in FAMILIES:
@@ -102,7 +103,7 @@ def colgen_part(seeds: list[int], n: int, m: int, limit: float) -> list[dict[str
             t1 = time.perf_counter()
             plan = colgen_plan(inst, commands=cmds, time_limit=limit)
             t_cons = time.perf_counter() - t1
-            prep = Planner().prepare(inst, cmds)
+            prep = prepare(inst, cmds)
             ok = validate(prep.instance, plan, constraints=prep.directives.all_constraints) == []
             rows.append(
                 {
@@ -168,9 +169,9 @@ def lns_part(seeds: list[int], limit: float) -> list[dict[str, Any]]:
     for seed in seeds:
         inst = generate("uniform", 10, 100, seed)
         cmds = chains(inst, 10, 3)
-        free = anytime_plan(inst, commands=(), time_limit=limit, seed=seed)
-        plan = anytime_plan(inst, commands=cmds, time_limit=limit, seed=seed)
-        prep = Planner().prepare(inst, cmds)
+        free = lns_plan(inst, commands=(), time_limit=limit, seed=seed)
+        plan = lns_plan(inst, commands=cmds, time_limit=limit, seed=seed)
+        prep = prepare(inst, cmds)
         problems = validate(prep.instance, plan, constraints=prep.directives.all_constraints)
         chained = [c for c in cmds if c.after in {t for r in plan.routes.values() for t in r}]
         rows.append(

@@ -5,18 +5,22 @@ Run from the repository root::
     python -m bench.cost_pipeline              # median of 5
     python -m bench.cost_pipeline --repeats 9
 
-Times, separately (``time.perf_counter``, median of ``--repeats`` runs, after
-one warm-up run):
+Times, separately (wall clock ``time.perf_counter`` and the process's CPU
+time ``time.process_time``, median of ``--repeats`` runs, after one warm-up
+run; on a shared 2-core machine the CPU time is the steadier figure):
 
-- ``resolve``: :meth:`tasking.command_log.CommandLog.resolve` of the mixed
-  log (recency on pairs, targets to indices);
-- ``modify``: :func:`tasking.costs.modify_costs` of the (n, m) row-0 costs
-  with the resolved directives (Figure 5.4 hierarchy and conflict check);
-- ``refuse``: :func:`tasking.costs.refuse_newest` (the ``reject`` policy),
+- ``resolve``: :meth:`tasking.commands.recency.CommandLog.resolve` of the mixed
+  log (recency on pairs, targets to indices, into the factored
+  :class:`~tasking.commands.recency.PairDirectives`: no (n, m) array);
+- ``modify``: :func:`tasking.allocation.modifiers.modify_costs` of the (n, m) row-0 costs
+  with the resolved directives (Figure 5.4 hierarchy and conflict check; one
+  blocked pass over the costs builds the one (n, m) output);
+- ``refuse``: :func:`tasking.allocation.modifiers.refuse_newest` (the ``reject`` policy),
   reported for information only.
 
-Target (issue 3): the cost pipeline under 100 ms.  PASS/FAIL is reported
-for ``modify`` alone and for ``resolve + modify``.
+Target (issues 3 and 15): resolve + modify under 100 ms.  PASS/FAIL is
+reported for ``modify`` alone and for ``resolve + modify`` (wall clock).
+The machine's load average is recorded next to the figures.
 
 An :class:`~tasking.instance.Instance` of this size would hold two (n, m+1, m)
 matrix families (10^11 numbers), and ``resolve`` only reads the sizes, the
@@ -40,14 +44,15 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from bench._common import RESULTS, header, md_table, write_csv
-from tasking.command_log import CommandLog, Directives
+from tasking.allocation.modifiers import modify_costs, refuse_newest
 from tasking.commands import Assign, Command, Forbid, Interrupt, Prefer, Resume
-from tasking.costs import modify_costs, refuse_newest
+from tasking.commands.recency import CommandLog, Directives, _Resolution
 from tasking.instance import Task
 
 N, M, K = 1000, 10_000, 1000
@@ -142,14 +147,29 @@ def line_times(code: Any, fn: Callable[[], Any]) -> dict[int, float]:
     return acc
 
 
-def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, list[float], Any]:
+def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, list[float], Any, float]:
+    """Median wall seconds, all wall seconds, the last result, median CPU seconds."""
     result = fn()  # warm-up
-    times = []
+    times, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         result = fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), times, result
+        cpu.append(time.process_time() - c0)
+    return statistics.median(times), times, result, statistics.median(cpu)
+
+
+def _profile(code: Any, fn: Callable[[], Any], func: Any) -> tuple[float, list[list[str]]]:
+    """One run of ``fn`` under the line timer of ``code``: total ms and the 8 slowest lines."""
+    per_line = line_times(code, fn)
+    src_lines, first = inspect.getsourcelines(func)
+    traced = sum(per_line.values())
+    hot = sorted(per_line.items(), key=lambda kv: -kv[1])[:8]
+    rows = [
+        [f"{ln}", f"{sec * 1e3:.1f}", f"{100 * sec / traced:.0f}", "`" + src_lines[ln - first].strip() + "`"]
+        for ln, sec in hot
+    ]
+    return traced, rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -169,21 +189,26 @@ def main(argv: list[str] | None = None) -> int:
             key += " to one robot" if c.robot else " to any robot"
         kinds[key] = kinds.get(key, 0) + 1
 
-    t_res, all_res, directives = timed(lambda: log.resolve(team), args.repeats)  # type: ignore[arg-type]
+    load_before = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else []
+    t_res, all_res, directives, c_res = timed(lambda: log.resolve(team), args.repeats)  # type: ignore[arg-type]
     assert isinstance(directives, Directives)
-    t_mod, all_mod, mc = timed(lambda: modify_costs(costs, directives), args.repeats)
-    t_ref, all_ref, refused = timed(lambda: refuse_newest(costs, directives), max(1, args.repeats // 2))
+    t_mod, all_mod, mc, c_mod = timed(lambda: modify_costs(costs, directives), args.repeats)
+    t_ref, all_ref, refused, c_ref = timed(
+        lambda: refuse_newest(costs, directives), max(1, args.repeats // 2)
+    )
+    load_after = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else []
 
-    per_line = line_times(CommandLog.resolve.__code__, lambda: log.resolve(team))  # type: ignore[arg-type]
-    src_lines, first = inspect.getsourcelines(CommandLog.resolve)
-    traced = sum(per_line.values())
-    hot = sorted(per_line.items(), key=lambda kv: -kv[1])[:8]
-    hot_rows = [
-        [f"{ln}", f"{sec * 1e3:.0f}", f"{100 * sec / traced:.0f}", "`" + src_lines[ln - first].strip() + "`"]
-        for ln, sec in hot
-    ]
+    traced_res, hot_res = _profile(
+        _Resolution.finish.__code__,
+        lambda: log.resolve(team),  # type: ignore[arg-type]
+        _Resolution.finish,
+    )
+    traced_mod, hot_mod = _profile(
+        modify_costs.__code__, lambda: modify_costs(costs, directives), modify_costs
+    )
 
     ms = {"resolve": t_res * 1e3, "modify": t_mod * 1e3, "refuse": t_ref * 1e3}
+    cpu = {"resolve": c_res * 1e3, "modify": c_mod * 1e3, "refuse": c_ref * 1e3}
     total = ms["resolve"] + ms["modify"]
     verdict_mod = "PASS" if ms["modify"] < TARGET_MS else "FAIL"
     verdict_all = "PASS" if total < TARGET_MS else "FAIL"
@@ -193,12 +218,20 @@ def main(argv: list[str] | None = None) -> int:
             "median_ms": round(v, 2),
             "min_ms": round(min(ts) * 1e3, 2),
             "max_ms": round(max(ts) * 1e3, 2),
+            "cpu_ms": round(cpu[name], 2),
             "runs": len(ts),
         }
         for (name, v), ts in zip(ms.items(), (all_res, all_mod, all_ref), strict=True)
     ]
     rows.append(
-        {"stage": "resolve+modify", "median_ms": round(total, 2), "min_ms": "", "max_ms": "", "runs": ""}
+        {
+            "stage": "resolve+modify",
+            "median_ms": round(total, 2),
+            "min_ms": "",
+            "max_ms": "",
+            "cpu_ms": round(cpu["resolve"] + cpu["modify"], 2),
+            "runs": "",
+        }
     )
     write_csv(RESULTS / "cost_pipeline.csv", rows)
 
@@ -206,15 +239,19 @@ def main(argv: list[str] | None = None) -> int:
     lines = header(
         "Instantaneous cost pipeline: 1,000 robots x 10,000 tasks, 1,000 commands",
         "bench.cost_pipeline",
-        [f"Repeats: {args.repeats} (median; one warm-up run first), seed {args.seed}"],
+        [
+            f"Repeats: {args.repeats} (median; one warm-up run first), seed {args.seed}",
+            f"Load average (1, 5, 15 min) before / after the timed runs: {' '.join(load_before)} / "
+            f"{' '.join(load_after)} (2 cores shared with other work)",
+        ],
     )
     lines += [
         f"**modify_costs: {ms['modify']:.1f} ms — {verdict_mod}** (target < {TARGET_MS:.0f} ms).  ",
         f"**resolve + modify: {total:.1f} ms — {verdict_all}** (target < {TARGET_MS:.0f} ms).",
         "",
         *md_table(
-            ["stage", "median ms", "min ms", "max ms", "runs"],
-            [[r["stage"], r["median_ms"], r["min_ms"], r["max_ms"], r["runs"]] for r in rows],
+            ["stage", "median ms", "min ms", "max ms", "CPU ms (median)", "runs"],
+            [[r["stage"], r["median_ms"], r["min_ms"], r["max_ms"], r["cpu_ms"], r["runs"]] for r in rows],
         ),
         "",
         "Log: " + ", ".join(f"{v} {k}" for k, v in sorted(kinds.items())) + ".",
@@ -225,11 +262,16 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(mc.conflicts)} conflicts, {len(refused)} commands the reject policy refuses; "
         f"{int((mc.costs == 0).sum())} zero and {int(np.isinf(mc.costs).sum()):,} infinite modified costs.",
         "",
-        "Where `CommandLog.resolve` spends its time (one run under a line timer, "
-        f"{traced * 1e3:.0f} ms traced; lines of `tasking/command_log.py`, the time of calls made from a "
-        "line, e.g. to its nested `robots_of`/`tasks_of` helpers and numpy, charged to the line):",
+        "Where the time goes (one run each under a line timer; the time of calls made from a line, "
+        "numpy included, is charged to the line).  `CommandLog.resolve` runs one rule per command "
+        "(filling the per-task, per robot x type and sparse layers) and then "
+        f"`_Resolution.finish` ({traced_res * 1e3:.0f} ms traced; lines of `tasking/commands/recency.py`):",
         "",
-        *md_table(["line", "ms", "%", "code"], hot_rows),
+        *md_table(["line", "ms", "%", "code"], hot_res),
+        "",
+        f"`modify_costs` ({traced_mod * 1e3:.0f} ms traced; lines of `tasking/allocation/modifiers.py`):",
+        "",
+        *md_table(["line", "ms", "%", "code"], hot_mod),
         "",
         "Costs are a random (n, m) array; `resolve` gets a stand-in for the instance with the "
         "sizes, ids and task types it reads (an Instance would hold 10^11 matrix entries).",

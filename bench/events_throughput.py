@@ -37,18 +37,18 @@ from bench._common import RESULTS, header, md_table
 from tasking.events import (
     And,
     Change,
-    Collection,
     Count,
     Event,
     Expression,
     Filter,
+    FollowedBy,
+    Gather,
     Negation,
     Or,
     Pipeline,
     Policy,
     PolicyManager,
     Rules,
-    Sequence,
     TagConfig,
     TagRegistry,
 )
@@ -80,8 +80,8 @@ def rules() -> Rules:
         Negation(output="victim.none", event="victim.seeEvidence", within=5.0),
         And(output="contact.both", events=("contact.left", "contact.right"), within=0.1),
         Or(output="victim.any", events=("victim.seeEvidence", "victim.found")),
-        Sequence(output="kick.unstable", first="kick.forward", second="robot.fall", within=2.0),
-        Sequence(
+        FollowedBy(output="kick.unstable", first="kick.forward", second="robot.fall", within=2.0),
+        FollowedBy(
             output="robot.stuck",
             first="motion.wantsToMove",
             second="!robot.pose",
@@ -91,7 +91,7 @@ def rules() -> Rules:
         ),
         Count(output="contact.rate", events=("contact.both",), within=10.0),
         Count(output="battery.trend", events=("battery.level",), last=5),
-        Collection(output="machine.ready", require=(("material.leg", 4), ("material.seat", 1))),
+        Gather(output="machine.ready", require=(("material.leg", 4), ("material.seat", 1))),
         Filter(
             output="battery.low",
             events=("battery.trend",),

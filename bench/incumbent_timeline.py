@@ -17,9 +17,9 @@ import argparse
 from pathlib import Path
 
 from bench._common import RESULTS, fmt, have_matplotlib, header, md_table, pyplot, write_csv
-from tasking.backends import SolveOptions
 from tasking.io import load_instance
-from tasking.planner import PlanIncumbent, Planner
+from tasking.planning.backends import SolveOptions
+from tasking.planning.milp import PlanIncumbent, Planner
 from tasking.queries import room_clusters, routes_separated
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,9 +9,9 @@ Run from the repository root::
 For every family of :data:`tasking.families.FAMILIES`, size and seed the
 instance is solved in turn (never concurrently) by
 
-- ``lns``: :func:`tasking.local_search.anytime_plan` (``time_limit`` s, seed 0),
-- ``ortools``: OR-Tools routing with guided local search (:func:`tasking.peers.solve_peer`),
-- ``pyvrp``: PyVRP's hybrid genetic search (:func:`tasking.peers.solve_peer`, seed 0),
+- ``lns``: :func:`tasking.planning.lns.lns_plan` (``time_limit`` s, seed 0),
+- ``ortools``: OR-Tools routing with guided local search (:func:`tasking.planning.peers.solve_peer`),
+- ``pyvrp``: PyVRP's hybrid genetic search (:func:`tasking.planning.peers.solve_peer`, seed 0),
 
 each with the same wall-clock budget, which includes building the model.
 Every plan is checked with :func:`tasking.plan.validate` and scored by the
@@ -40,8 +40,8 @@ from typing import Any
 from bench._common import RESULTS, fmt, have_matplotlib, header, md_table, pyplot, write_csv, write_report
 from tasking.families import FAMILIES, generate
 from tasking.instance import Instance
-from tasking.local_search import anytime_plan
 from tasking.plan import Plan, validate
+from tasking.planning.lns import lns_plan
 
 SOLVERS = ("lns", "ortools", "pyvrp")
 PEERS = ("ortools", "pyvrp")
@@ -56,9 +56,9 @@ def _run(name: str, inst: Instance, limit: float) -> tuple[Plan, float, str]:
     """Solve with one solver; returns (plan, wall seconds, note)."""
     t0 = time.perf_counter()
     if name == "lns":
-        plan = anytime_plan(inst, time_limit=limit, seed=0)
+        plan = lns_plan(inst, time_limit=limit, seed=0)
         return plan, time.perf_counter() - t0, plan.message
-    from tasking.peers import peer_available, solve_peer
+    from tasking.planning.peers import peer_available, solve_peer
 
     if not peer_available(name):
         raise SystemExit(f"peer {name} is not installed")

@@ -15,10 +15,16 @@ Each measurement runs in its own Python process, so its peak RSS
   speed 1, alternating) on the 2000 uniform tasks of
   ``generate("uniform", 100, 2000, seed)``, costs from the locations (one
   (m, m) matrix per speed); generated, then planned with
-  ``tasking.planning.solve(method="lns", time_limit=...)`` (the LNS,
-  :func:`tasking.local_search.anytime_plan`) and the plan checked by
+  ``tasking.planning.solve(method=..., time_limit=...)`` for each of
+  ``--methods``: the LNS (:func:`tasking.planning.lns.lns_plan`), the
+  portfolio (LNS + PyVRP in a child process, which reads the shared form:
+  one PyVRP profile per robot class) and ``auto``; each plan is checked by
   :func:`tasking.plan.validate`.  Target: generated and planned within 60 s,
-  peak RSS under 4 GB.
+  peak RSS under 4 GB.  The portfolio's PyVRP runs in a process started by
+  the fork server, not a child of the measured process in ``getrusage``'s
+  sense, so the peak RSS of the whole process tree (the measured process,
+  the fork server and the peer, summed) is sampled from ``/proc`` every
+  0.2 s as well.
 
 Writes ``bench/results/scale_memory.md``.
 """
@@ -31,6 +37,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -67,7 +74,7 @@ from tasking.families import generate
 from tasking.instance import Instance
 from tasking.plan import validate
 from tasking.planning import solve
-seed, limit = int(sys.argv[1]), float(sys.argv[2])
+seed, limit, method = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
 t0 = time.perf_counter()
 base = generate("uniform", 100, 2000, seed)
 robots = tuple(
@@ -78,7 +85,7 @@ inst = Instance(robots, base.tasks, horizon=base.horizon, name=f"two-types-100x2
 t_gen = time.perf_counter() - t0
 rss_gen = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 t0 = time.perf_counter()
-plan = solve(inst, method="lns", time_limit=limit, seed=seed)
+plan = solve(inst, method=method, time_limit=limit, seed=seed)
 t_plan = time.perf_counter() - t0
 problems = validate(inst, plan)
 print(json.dumps({
@@ -86,15 +93,52 @@ print(json.dumps({
     "types": inst.costs.types, "horizon": inst.horizon, "plan_s": t_plan, "method": plan.method,
     "objective": plan.objective, "scheduled": sum(len(r) for r in plan.routes.values()),
     "valid": not problems, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    "message": plan.message[:160],
 }))
 """
 
 
+def _tree_rss_mb(root: int) -> tuple[float, float]:
+    """Summed and largest VmRSS (MB) of ``root`` and all its descendants, read from ``/proc``."""
+    parent: dict[int, int] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text(encoding="utf-8")
+            except OSError:
+                continue
+            parent[int(d.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+    tree, frontier = {root}, [root]
+    while frontier:
+        kids = [p for p, pp in parent.items() if pp in frontier and p not in tree]
+        tree.update(kids)
+        frontier = kids
+    sizes = []
+    for pid in tree:
+        try:
+            for line in Path(f"/proc/{pid}/status").read_text(encoding="utf-8").splitlines():
+                if line.startswith("VmRSS:"):
+                    sizes.append(int(line.split()[1]) / 1024)
+        except OSError:
+            continue
+    return sum(sizes), max(sizes, default=0.0)
+
+
 def _child(code: str, *args: str) -> dict[str, Any]:
-    out = subprocess.run(
-        [sys.executable, "-c", code, *args], capture_output=True, text=True, check=True, timeout=900
+    """Run ``code`` in a fresh process; its JSON line, plus the process tree's sampled peak RSS."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    got: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
+    tree_peak = 0.0
+    t0 = time.monotonic()
+    while proc.poll() is None and time.monotonic() - t0 < 900:
+        tree_peak = max(tree_peak, _tree_rss_mb(proc.pid)[0])
+        time.sleep(0.2)
+    out, err = proc.communicate(timeout=900)
+    if proc.returncode:
+        raise RuntimeError(f"measurement failed ({proc.returncode}): {err[-2000:]}")
+    got: dict[str, Any] = json.loads(out.strip().splitlines()[-1])
+    got["tree_peak_rss_mb"] = tree_peak
     return got
 
 
@@ -106,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--time-limit", type=float, default=40.0, help="LNS seconds for the 100 x 2000 plan")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+    ap.add_argument("--methods", nargs="+", default=["lns", "portfolio", "auto"])
     ap.add_argument("--out", type=Path, default=RESULTS / "scale_memory.md")
     args = ap.parse_args(argv)
 
@@ -113,7 +158,11 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         uni = _child(_CHILD_UNIFORM, os.path.join(tmp, "u.json"))
     load_mid = _load()
-    runs = [(s, _child(_CHILD_TWO_TYPES, str(s), str(args.time_limit))) for s in args.seeds]
+    runs = [
+        (s, meth, _child(_CHILD_TWO_TYPES, str(s), str(args.time_limit), meth))
+        for s in args.seeds
+        for meth in args.methods
+    ]
     load_after = _load()
 
     lines = header(
@@ -151,13 +200,15 @@ def main(argv: list[str] | None = None) -> int:
             ],
         ),
         "",
-        f"## 100 robots of 2 types x 2000 tasks, LNS with --time-limit {args.time_limit:g}",
+        f"## 100 robots of 2 types x 2000 tasks, --time-limit {args.time_limit:g}",
         "",
         "Target: generated and planned within 60 s, peak RSS under 4 GB.",
         "",
         *md_table(
             [
                 "seed",
+                "method",
+                "ran",
                 "generate s",
                 "cost arrays MB",
                 "classes",
@@ -168,11 +219,14 @@ def main(argv: list[str] | None = None) -> int:
                 "objective",
                 "valid",
                 "peak RSS MB",
+                "tree peak RSS MB",
                 "target",
             ],
             [
                 [
                     s,
+                    meth,
+                    r["method"],
                     f"{r['generate_s']:.2f}",
                     f"{r['costs_nbytes'] / 2**20:.1f}",
                     r["types"],
@@ -183,11 +237,14 @@ def main(argv: list[str] | None = None) -> int:
                     f"{r['objective']:.1f}",
                     r["valid"],
                     f"{r['peak_rss_mb']:.0f}",
+                    f"{r['tree_peak_rss_mb']:.0f}",
                     "PASS"
-                    if r["valid"] and r["generate_s"] + r["plan_s"] <= 60 and r["peak_rss_mb"] < 4096
+                    if r["valid"]
+                    and r["generate_s"] + r["plan_s"] <= 60
+                    and max(r["peak_rss_mb"], r["tree_peak_rss_mb"]) < 4096
                     else "FAIL",
                 ]
-                for s, r in runs
+                for s, meth, r in runs
             ],
         ),
         "",

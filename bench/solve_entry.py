@@ -43,7 +43,7 @@ WARM = (
     "pyvrp",
     "scipy.optimize",
     "tasking.planning",
-    "tasking.colgen",
+    "tasking.planning.colgen",
 )
 
 
@@ -159,7 +159,7 @@ def write_report(part: str, rows: list[dict[str, Any]], out: Path, cmd: str, loa
 def _targets(part: str, rows: list[dict[str, Any]]) -> list[str]:
     out: list[str] = []
     cases = list(dict.fromkeys(r["case"] for r in rows))
-    if part == "speed":
+    if part.startswith("speed"):
         for case in cases:
             rs = {r["method"]: r for r in rows if r["case"] == case}
             auto = rs.get("auto")
@@ -173,15 +173,15 @@ def _targets(part: str, rows: list[dict[str, Any]]) -> list[str]:
                 f"- **{verdict}** {case}: auto ({auto['chosen']}, {auto['status']}) {auto['wall']:.3g} s; "
                 f"fastest proof {best['method']} {best['wall']:.3g} s; ratio {ratio:.3g}"
             )
-    elif part == "medium":
+    elif part.startswith("medium"):
         for fam in FAMILIES:
-            rs = [r for r in rows if r["case"].startswith(fam + "-")]
-            if not rs:
+            fam_rows = [r for r in rows if r["case"].startswith(fam + "-")]
+            if not fam_rows:
                 continue
-            proven = sum(r["status"] == "optimal" for r in rs)
-            gaps = ", ".join(_fmt(r["gap"]) for r in rs)
-            verdict = "PASS" if proven >= 4 else "FAIL (bound and gap reported)"
-            out.append(f"- **{verdict}** {fam} 5 x 50: proven {proven}/{len(rs)}; gaps {gaps}")
+            n_proven = sum(r["status"] == "optimal" for r in fam_rows)
+            gaps = ", ".join(_fmt(r["gap"]) for r in fam_rows)
+            verdict = "PASS" if n_proven >= 4 else "FAIL (bound and gap reported)"
+            out.append(f"- **{verdict}** {fam} 5 x 50: proven {n_proven}/{len(fam_rows)}; gaps {gaps}")
     else:
         for size in sorted({r["case"].split("-")[1] for r in rows}):
             for fam in FAMILIES:
@@ -213,11 +213,19 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=None)
     ap.add_argument("--seeds", default="0-4")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    ap.add_argument("--families", default=",".join(FAMILIES), help="medium: comma-separated families")
+    ap.add_argument("--method", default="auto", help="medium: the method solve is called with")
+    ap.add_argument("--tag", default="", help="suffix of the result files (solve_entry_<part><tag>)")
     args = ap.parse_args()
     lo, _, hi = args.seeds.partition("-")
     seeds = list(range(int(lo), int(hi or lo) + 1))
     load0 = " ".join(Path("/proc/loadavg").read_text().split()[:3])
     cmd = f"python -m bench.solve_entry {args.part} --time-limit {args.time_limit} --seeds {args.seeds}"
+    if args.part == "medium":
+        cmd += f" --families {args.families} --method {args.method}"
+    if args.tag:
+        cmd += f" --tag {args.tag}"
+    part = args.part + args.tag
     jobs: list[tuple[tuple[Any, ...], int, str, float]] = []
     if args.part == "speed":
         limit = args.time_limit or 60.0
@@ -229,8 +237,8 @@ def main() -> None:
     elif args.part == "medium":
         limit = args.time_limit or 60.0
         for s in seeds:
-            for f in FAMILIES:
-                jobs.append((("family", f, 5, 50), s, "auto", limit))
+            for f in args.families.split(","):
+                jobs.append((("family", f, 5, 50), s, args.method, limit))
     else:
         limit = args.time_limit or 10.0
         for n, m_ in ((10, 100), (20, 200)):
@@ -240,7 +248,7 @@ def main() -> None:
                         jobs.append((("family", f, n, m_), s, m, limit))
     rows: list[dict[str, Any]] = []
     args.out.mkdir(parents=True, exist_ok=True)
-    csv_path = args.out / f"solve_entry_{args.part}.csv"
+    csv_path = args.out / f"solve_entry_{part}.csv"
     fields = [
         "case",
         "method",
@@ -265,9 +273,9 @@ def main() -> None:
             rows.append(r)
             w.writerow(r)
             fh.flush()
-            write_report(args.part, rows, args.out, cmd, load0, done=False)
+            write_report(part, rows, args.out, cmd, load0, done=False)
             print(r["case"], m, r.get("chosen"), r["status"], _fmt(r.get("wall", math.nan)), flush=True)
-    write_report(args.part, rows, args.out, cmd, load0, done=True)
+    write_report(part, rows, args.out, cmd, load0, done=True)
 
 
 if __name__ == "__main__":

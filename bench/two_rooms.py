@@ -15,7 +15,7 @@ Every plan is checked with :func:`tasking.plan.validate`, and the solver's
 objective is compared with the objective recomputed from the routes
 (:func:`tasking.plan.evaluate`).
 
-Part 2 runs the rolling horizon (:func:`tasking.mission.run_mission`, whole
+Part 2 runs the rolling horizon (:func:`tasking.planning.mission.run_mission`, whole
 plans executed, exact formulation) for every p and reports mission time,
 travel cost, calculation seconds and number of steps: thesis section 7.4.2
 observes that p <= 4 travels clearly more than p >= 5.
@@ -35,12 +35,12 @@ from pathlib import Path
 from typing import Any
 
 from bench._common import RESULTS, fmt, have_matplotlib, header, md_table, pyplot, write_csv, write_report
-from tasking.backends import SolveOptions
 from tasking.instance import Instance
 from tasking.io import load_instance
-from tasking.mission import MissionResult, run_mission
 from tasking.plan import Plan, Status, evaluate, validate
-from tasking.planner import Planner
+from tasking.planning.backends import SolveOptions
+from tasking.planning.milp import Planner
+from tasking.planning.mission import MissionResult, run_mission
 
 ROOT = Path(__file__).resolve().parent.parent
 TWO_ROOMS = ROOT / "instances" / "two_rooms.json"

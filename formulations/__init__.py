@@ -11,7 +11,7 @@ module docstring:
   as ``exact``;
 - :mod:`formulations.routes` -- set partitioning over whole routes, solved by
   column generation and route enumeration (its own algorithm, not a
-  :class:`Formulation`; :func:`tasking.colgen.colgen_plan` calls it).
+  :class:`Formulation`; :func:`tasking.planning.colgen.colgen_plan` calls it).
 """
 
 from __future__ import annotations

@@ -2,9 +2,14 @@ r"""Per-robot circuit formulation for constraint programming (``"circuit"``).
 
 The same problem as :mod:`formulations.exact`, with the same optimum, written
 for a CP solver with a circuit global constraint (CP-SAT, see
-:mod:`tasking.backends.cpsat`) instead of as a MILP matrix.  The module is
+:mod:`tasking.planning.backends.cpsat`) instead of as a MILP matrix.  The module is
 solver-neutral: :class:`CircuitFormulation` describes the model in arrays (a
 :class:`CircuitModel`), and a backend turns the arrays into its own model.
+The model's entries are allocated by the shared
+:class:`~formulations.model.ModelBuilder`; plans are priced by
+:mod:`formulations.schedule` (:func:`route_objective`, re-exported here), and
+the route local search that gives CP-SAT its hints is
+:mod:`formulations.circuit_search` (:func:`heuristic_routes`, re-exported).
 
 Scaling
 -------
@@ -135,22 +140,22 @@ equalities, not bounds), so any incumbent's objective is its plan's.
 
 from __future__ import annotations
 
-import math
-import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from formulations.base import Routes
-from formulations.model import Block, ProblemArrays
+from formulations.circuit_search import heuristic_routes
+from formulations.model import Block, BlockLookup, ModelBuilder, ProblemArrays
 from formulations.requirements import (
     Requirement,
     dominant_tasks,
     precedence_arrays,
     touched_tasks,
 )
+from formulations.schedule import route_objective
 
 __all__ = ["DEFAULT_SCALE", "CircuitFormulation", "CircuitModel", "heuristic_routes", "route_objective"]
 
@@ -174,87 +179,8 @@ def _integral(values: FloatArray) -> bool:
     return bool(np.all(np.abs(v - np.rint(v)) <= 1e-9 * np.maximum(1.0, np.abs(v))))
 
 
-def _release_times(
-    data: ProblemArrays, routes: Routes, prec: tuple[IntArray, IntArray, FloatArray]
-) -> dict[int, float]:
-    """Earliest time each scheduled task may complete because of precedences (least fixed point)."""
-    before, after, lag = prec
-    if not before.size:
-        return {}
-    on = {j for r in routes for j in r}
-    pairs = [
-        (int(a), int(b), float(g))
-        for a, b, g in zip(before, after, lag, strict=True)
-        if int(a) in on and int(b) in on
-    ]
-    release: dict[int, float] = {}
-    for _ in range(sum(len(r) for r in routes) + 1):
-        done: dict[int, float] = {}
-        for i, route in enumerate(routes):
-            row, t = 0, float(data.t_now)
-            for j in route:
-                t = max(t + float(data.E[i, row, j]), float(data.t_min[j]), release.get(j, -math.inf))
-                done[j] = t
-                row = j + 1
-        new: dict[int, float] = {}
-        for a, b, g in pairs:
-            new[b] = max(new.get(b, -math.inf), done[a] + g)
-        if all(new[b] <= release.get(b, -math.inf) + 1e-9 for b in new):
-            return release
-        release = new
-    return release  # a cyclic wait: the routes are infeasible, the figure is what it is
-
-
-def route_objective(
-    data: ProblemArrays, routes: Routes, prec: tuple[IntArray, IntArray, FloatArray] | None = None
-) -> float:
-    """Library objective of ``routes`` (:mod:`tasking.plan`), in floats.
-
-    Parameters
-    ----------
-    data : ProblemArrays
-        The problem.
-    routes : list of list of int
-        Task indices in execution order per robot (routes are assumed valid).
-    prec : (before, after, lag) arrays, optional
-        Precedences: the robot doing ``after`` waits until ``before`` completed ``lag`` ago.
-
-    Returns
-    -------
-    float
-        Travel cost + idle and lateness penalties (including the estimated
-        lateness of unscheduled tasks) - revenue.
-    """
-    K, E, t_min, t_max = data.K, data.E, data.t_min, data.t_max
-    release = _release_times(data, routes, prec) if prec is not None else {}
-    total = 0.0
-    rows = np.zeros(data.n, dtype=np.int64)
-    ends = np.full(data.n, float(data.t_now))
-    scheduled = np.zeros(data.m, dtype=bool)
-    for i, route in enumerate(routes):
-        row, t = 0, float(data.t_now)
-        for j in route:
-            arrival = t + float(E[i, row, j])
-            done = max(arrival, float(t_min[j]), release.get(j, -math.inf))
-            late = max(0.0, done - float(t_max[j]))
-            total += float(K[i, row, j]) + data.alpha_idle * (done - arrival) - float(data.revenue[j])
-            if late > 0.0:
-                total += data.alpha_late * late
-            scheduled[j] = True
-            row, t = j + 1, done
-        rows[i], ends[i] = row, t
-    if data.alpha_late != 0.0:
-        robots = np.arange(data.n)
-        for j in np.flatnonzero(~scheduled & np.isfinite(t_max)).tolist():
-            ok = data.possible[robots, rows, j]
-            if ok.any():
-                soonest = float(np.min((ends + E[robots, rows, j])[ok]))
-                total += data.alpha_late * max(0.0, soonest - float(t_max[j]))
-    return total
-
-
 @dataclass(frozen=True)
-class CircuitModel:
+class CircuitModel(BlockLookup):
     """An immutable circuit model in solver-neutral arrays (module docstring).
 
     Attributes
@@ -405,37 +331,13 @@ class CircuitModel:
 
     # ------------------------------------------------------------------ names
 
-    def col_block(self, name: str) -> Block:
-        """Return the first column block called ``name``."""
-        for b in self.col_blocks:
-            if b.name == name:
-                return b
-        raise KeyError(f"no column block {name!r}")
-
-    def has_col_block(self, name: str) -> bool:
-        """Tell whether ``x`` has a block called ``name``."""
-        return any(b.name == name for b in self.col_blocks)
-
     def col_name(self, index: int) -> str:
         """Readable name of entry ``index`` of ``x``."""
-        b = _find(self.col_blocks, index)
-        if b.name == "arc":
-            k = index - b.start
+        arc = self.col_block("arc")
+        if arc.start <= index < arc.stop:
+            k = index - arc.start
             return f"arc[i={self.arc_robot[k]}, from={self.arc_tail[k]}, to={self.arc_head[k]}]"
-        return b.describe(index)
-
-    def row_name(self, index: int) -> str:
-        """Readable name of constraint ``index``."""
-        return _find(self.row_blocks, index).describe(index)
-
-    def row_label(self, index: int) -> str:
-        """Origin label (equation or command) of constraint ``index``."""
-        return _find(self.row_blocks, index).label
-
-    def block_values(self, x: ArrayLike, name: str) -> FloatArray:
-        """Slice ``x`` to the block ``name``, reshaped."""
-        b = self.col_block(name)
-        return np.asarray(x, dtype=np.float64)[b.start : b.stop].reshape(b.shape)
+        return super().col_name(index)
 
     # -------------------------------------------------------------- objective
 
@@ -511,26 +413,19 @@ class CircuitModel:
         return value
 
 
-def _find(blocks: tuple[Block, ...], index: int) -> Block:
-    for b in blocks:
-        if b.start <= index < b.stop:
-            return b
-    raise IndexError(f"index {index} is outside every block")
-
-
 # ---------------------------------------------------------------------- building
 
 
-@dataclass
 class _Layout:
-    """Accumulates the entries of ``x`` while a model is built."""
+    """The entries of ``x`` while a model is built: the shared builder's columns and their scales.
 
-    c: list[FloatArray] = field(default_factory=list)
-    lo: list[IntArray] = field(default_factory=list)
-    hi: list[IntArray] = field(default_factory=list)
-    sc: list[IntArray] = field(default_factory=list)
-    blocks: list[Block] = field(default_factory=list)
-    size: int = 0
+    Columns are integer (the bounds are the solver's integer domains); ``size`` is where
+    the first new entry goes (after a built model's, when requirements extend it).
+    """
+
+    def __init__(self, size: int = 0) -> None:
+        self.cols = ModelBuilder(first_col=size)
+        self.sc: list[IntArray] = []
 
     def add(
         self,
@@ -544,26 +439,21 @@ class _Layout:
         scale: int = 1,
         label: str | None = None,
     ) -> IntArray:
-        count = int(np.prod(shape)) if shape else 1
-        start = self.size
-        self.size += count
-        self.blocks.append(Block(name, start, start + count, shape, axes, label or name))
-        self.c.append(np.broadcast_to(np.asarray(cost, dtype=np.float64), shape).reshape(-1).copy())
-        self.lo.append(np.broadcast_to(_i64(lo), shape).reshape(-1).copy())
-        self.hi.append(np.broadcast_to(_i64(hi), shape).reshape(-1).copy())
-        self.sc.append(np.full(count, scale, dtype=np.int64))
-        return np.arange(start, start + count, dtype=np.int64).reshape(shape)
+        out = self.cols.add_cols(
+            name, shape, axes, lb=_i64(lo), ub=_i64(hi), cost=cost, integer=True, label=label
+        )
+        self.sc.append(np.full(out.size, scale, dtype=np.int64))
+        return out
+
+    @property
+    def blocks(self) -> tuple[Block, ...]:
+        return self.cols.col_arrays()[4]
 
     def arrays(self) -> tuple[FloatArray, IntArray, IntArray, IntArray]:
-        def cat(parts: list[NDArray[np.generic]], dtype: type) -> NDArray[np.generic]:
-            return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)
-
-        return (
-            np.asarray(cat(list(self.c), np.float64), dtype=np.float64),
-            _i64(cat(list(self.lo), np.int64)),
-            _i64(cat(list(self.hi), np.int64)),
-            _i64(cat(list(self.sc), np.int64)),
-        )
+        """Cost, integer bounds and scale of every entry added."""
+        c, lo, hi, _, _ = self.cols.col_arrays()
+        sc = np.concatenate(self.sc) if self.sc else np.zeros(0, dtype=np.int64)
+        return c, _i64(lo), _i64(hi), _i64(sc)
 
 
 @dataclass
@@ -852,8 +742,9 @@ class CircuitFormulation:
         exact = model.exact and cidx.exact
 
         # slack entries, one block per requirement block with slack (bounded by the row's range)
-        x_lo_all = np.concatenate([model.x_lo, *lay.lo]) if lay.lo else model.x_lo
-        x_hi_all = np.concatenate([model.x_hi, *lay.hi]) if lay.hi else model.x_hi
+        _, lo_req, hi_req, _ = lay.arrays()
+        x_lo_all = np.concatenate([model.x_lo, lo_req])
+        x_hi_all = np.concatenate([model.x_hi, hi_req])
         slack_col = np.full(len(rows.lo), -1, dtype=np.int64)
         base = rows.first
         for blk in rows.blocks:
@@ -1122,262 +1013,3 @@ def _structure(
             add("(L2)", (nl,), ("late_task",), 4 * nl)
             add("(L)", (nl,), ("late_task",), 2 * nl)
     return blocks, nnz, aux
-
-
-# ---------------------------------------------------------------------- heuristic
-
-
-class _RouteSearch:
-    """Local search over routes for solution hints (:func:`heuristic_routes`).
-
-    Moves: insert, drop, relocate and swap tasks (also against unscheduled
-    ones), reverse a segment, exchange two routes' tails, move a segment of
-    two or three tasks.  The moves respect the model's variable domains (possible moves, reachable
-    tasks, arcs and visits fixed to zero or one by hard commands), the cap
-    ``p`` and hard deadlines; tasks whose ``v`` is fixed to 1 are pursued
-    with a large penalty until they are scheduled.  The objective is the
-    library objective (:func:`route_objective`), evaluated route by route.
-    """
-
-    def __init__(self, model: CircuitModel, budget: int, deadline: float = math.inf) -> None:
-        self.budget = budget  # move evaluations left
-        self.deadline = deadline  # time.perf_counter() value
-        d = model.data
-        n, m = d.n, d.m
-        self.n, self.m, self.p = n, m, d.horizon
-        lo, hi = _fixed_by_rows(model)
-        ok = np.zeros((n, m + 1, m), dtype=bool)
-        a0 = model.arc_start
-        live = hi[a0 : a0 + model.arc_robot.size] >= 1
-        into = live & (model.arc_head > 0)
-        ok[model.arc_robot[into], model.arc_tail[into], model.arc_head[into] - 1] = True
-        y = model.col_block("y")
-        ok &= (hi[y.start : y.stop].reshape(n, m) >= 1)[:, None, :]
-        v = model.col_block("v")
-        must = lo[v.start : v.stop] >= 1
-        given: BoolArray = lo[y.start : y.stop].reshape(n, m) >= 1  # a task fixed to a robot is no other's
-        taken = np.asarray(given.any(axis=0), dtype=bool)
-        ok &= (~taken[None, :] | given)[:, None, :]
-        self.must = np.flatnonzero(must | taken).tolist()
-        self.K = np.where(ok, d.K, np.inf).tolist()
-        self.E = np.where(d.possible, d.E, 0.0).tolist()
-        self.poss = d.possible
-        self.Ea = np.where(d.possible, d.E, np.inf)
-        self.t_now = float(d.t_now)
-        self.t_min = d.t_min.tolist()
-        self.t_max = d.t_max.tolist()
-        self.hard = (d.hard_deadline & np.isfinite(d.t_max)).tolist()
-        self.rev = d.revenue.tolist()
-        self.ai, self.al = float(d.alpha_idle), float(d.alpha_late)
-        self.late = np.flatnonzero(np.isfinite(d.t_max)).tolist() if self.al != 0.0 else []
-        finite = d.K[d.possible]
-        self.big = 1e3 * (1.0 + float(np.abs(finite).sum()) + float(np.abs(d.revenue).sum()))
-
-    def route(self, i: int, route: Sequence[int]) -> tuple[float, int, float]:
-        """``(cost, end row, end time)`` of robot ``i``'s route; cost ``inf`` if not allowed."""
-        K, E, t_min, t_max = self.K[i], self.E[i], self.t_min, self.t_max
-        row, t, c = 0, self.t_now, 0.0
-        for j in route:
-            k = K[row][j]
-            if k == math.inf:
-                return math.inf, row, t
-            arr = t + E[row][j]
-            done = arr if arr >= t_min[j] else t_min[j]
-            late = done - t_max[j]
-            c += k + self.ai * (done - arr) - self.rev[j]
-            if late > 0.0:
-                if self.hard[j] and late > 1e-9:
-                    return math.inf, row, t
-                c += self.al * late
-            row, t = j + 1, done
-        return c, row, t
-
-    def extra(self, info: list[tuple[float, int, float]], scheduled: set[int]) -> float:
-        """Estimated lateness of unscheduled tasks plus the penalty of missing fixed ones."""
-        out = self.big * sum(1 for j in self.must if j not in scheduled)
-        todo = [j for j in self.late if j not in scheduled]
-        if todo:
-            rows = np.array([r for _, r, _ in info])
-            ends = np.array([t for _, _, t in info])
-            ii = np.arange(self.n)
-            for j in todo:
-                arr = ends + self.Ea[ii, rows, j]
-                soonest = float(arr.min())
-                if soonest < math.inf:
-                    out += self.al * max(0.0, soonest - self.t_max[j])
-        return out
-
-    def total(self, routes: list[list[int]]) -> tuple[float, list[tuple[float, int, float]]]:
-        info = [self.route(i, r) for i, r in enumerate(routes)]
-        sched = {j for r in routes for j in r}
-        return sum(c for c, _, _ in info) + self.extra(info, sched), info
-
-    def descend(self, routes: list[list[int]]) -> tuple[list[list[int]], float]:
-        """First-improvement descent over the moves of the class docstring.
-
-        A move changes one or two routes; only those are re-evaluated.
-        """
-        best, info = self.total(routes)
-        timed = bool(self.late) or bool(self.must)
-        improved = True
-        while improved:
-            improved = False
-            base = sum(c for c, _, _ in info)
-            for change in self._moves(routes):
-                self.budget -= 1
-                if self.budget < 0 or (self.budget % 1024 == 0 and time.perf_counter() > self.deadline):
-                    self.budget = -1
-                    return routes, best
-                val = base
-                new = {}
-                for i, r in change.items():
-                    new[i] = self.route(i, r)
-                    val += new[i][0] - info[i][0]
-                if val == math.inf:
-                    continue
-                if timed:
-                    inf2 = [new.get(i, info[i]) for i in range(self.n)]
-                    cand = [change.get(i, routes[i]) for i in range(self.n)]
-                    val += self.extra(inf2, {j for r in cand for j in r})
-                if val < best - 1e-9:
-                    for i, r in change.items():
-                        routes[i] = r
-                        info[i] = new[i]
-                    best = val
-                    improved = True
-                    break
-        return routes, best
-
-    def _moves(self, routes: list[list[int]]) -> Iterator[dict[int, list[int]]]:
-        n, p = self.n, self.p
-        sched = {j for r in routes for j in r}
-        free = [j for j in range(self.m) if j not in sched]
-        for j in free:  # insert an unscheduled task
-            for i in range(n):
-                r = routes[i]
-                if len(r) < p:
-                    for k in range(len(r) + 1):
-                        yield {i: r[:k] + [j] + r[k:]}
-        for i in range(n):  # drop, relocate
-            r = routes[i]
-            for k in range(len(r)):
-                j = r[k]
-                rest = r[:k] + r[k + 1 :]
-                yield {i: rest}
-                for k2 in range(len(rest) + 1):
-                    if k2 != k:
-                        yield {i: rest[:k2] + [j] + rest[k2:]}
-                for i2 in range(n):
-                    r2 = routes[i2]
-                    if i2 != i and len(r2) < p:
-                        for k2 in range(len(r2) + 1):
-                            yield {i: rest, i2: r2[:k2] + [j] + r2[k2:]}
-        for i in range(n):  # swap two scheduled tasks, or a scheduled one with an unscheduled one
-            r = routes[i]
-            for k in range(len(r)):
-                for k2 in range(k + 1, len(r)):
-                    out = list(r)
-                    out[k], out[k2] = out[k2], out[k]
-                    yield {i: out}
-                for i2 in range(i + 1, n):
-                    r2 = routes[i2]
-                    for k2 in range(len(r2)):
-                        yield {i: r[:k] + [r2[k2]] + r[k + 1 :], i2: r2[:k2] + [r[k]] + r2[k2 + 1 :]}
-                for j in free:
-                    yield {i: r[:k] + [j] + r[k + 1 :]}
-        for i in range(n):  # reverse a segment of one route
-            r = routes[i]
-            for a in range(len(r)):
-                for b in range(a + 2, len(r) + 1):
-                    yield {i: r[:a] + r[a:b][::-1] + r[b:]}
-        for i in range(n):  # exchange route tails (2-opt*)
-            r = routes[i]
-            for i2 in range(i + 1, n):
-                r2 = routes[i2]
-                for a in range(len(r) + 1):
-                    for b in range(len(r2) + 1):
-                        if (a, b) != (len(r), len(r2)) and a + len(r2) - b <= p and b + len(r) - a <= p:
-                            yield {i: r[:a] + r2[b:], i2: r2[:b] + r[a:]}
-        for i in range(n):  # move a segment of two or three tasks
-            r = routes[i]
-            for length in (2, 3):
-                for a in range(len(r) - length + 1):
-                    seg = r[a : a + length]
-                    rest = r[:a] + r[a + length :]
-                    for i2 in range(n):
-                        r2 = rest if i2 == i else routes[i2]
-                        if i2 != i and len(r2) + length > p:
-                            continue
-                        for k in range(len(r2) + 1):
-                            if i2 == i:
-                                if k != a:
-                                    yield {i: r2[:k] + seg + r2[k:]}
-                            else:
-                                yield {i: rest, i2: r2[:k] + seg + r2[k:]}
-
-
-def _fixed_by_rows(model: CircuitModel) -> tuple[IntArray, IntArray]:
-    """Domains of ``x`` with hard one-entry requirement rows (forbid, exclude, assign) applied."""
-    lo, hi = model.x_lo.copy(), model.x_hi.copy()
-    lengths = np.diff(model.req_indptr)
-    for r in np.flatnonzero((lengths == 1) & (model.req_slack_col < 0)).tolist():
-        k = int(model.req_indptr[r])
-        col, coef = int(model.req_index[k]), int(model.req_coef[k])
-        if coef != 1 or model.x_scale[col] != 1:
-            continue
-        if math.isfinite(model.req_lo[r]):
-            lo[col] = max(lo[col], int(math.ceil(model.req_lo[r])))
-        if math.isfinite(model.req_hi[r]):
-            hi[col] = min(hi[col], int(math.floor(model.req_hi[r])))
-    return lo, hi
-
-
-def heuristic_routes(
-    model: CircuitModel,
-    *,
-    seed: int = 0,
-    kicks: int = 0,
-    budget: int = 200_000,
-    seconds: float | None = None,
-) -> Routes:
-    """A good plan for ``model`` by iterated local search, for solution hints.
-
-    Parameters
-    ----------
-    model : CircuitModel
-        The model; its variable domains (commands fixed as bounds) are respected.
-    seed : int
-        Seed of the perturbations (the result is deterministic).
-    kicks : int
-        Perturbation rounds after the first descent (each removes three
-        random tasks and descends again).
-    budget : int
-        Most move evaluations in all (a deterministic work limit).
-    seconds : float, optional
-        Wall-clock limit as well (the result then depends on the machine's speed).
-
-    Returns
-    -------
-    list of list of int
-        Routes per robot (possibly violating commands the search does not model,
-        such as groups or slot limits; a hint need not be feasible).
-    """
-    limit = math.inf if seconds is None else time.perf_counter() + seconds
-    search = _RouteSearch(model, budget, limit)
-    routes, best = search.descend([[] for _ in range(search.n)])
-    rng = np.random.default_rng(seed)
-    for _ in range(kicks):
-        if search.budget <= 0:
-            break
-        trial = [list(r) for r in routes]
-        sched = [(i, k) for i, r in enumerate(trial) for k in range(len(r))]
-        if not sched:
-            break
-        picks = rng.choice(len(sched), size=min(len(sched), 3), replace=False)
-        for q in sorted(picks.tolist(), key=lambda q: -sched[q][1]):
-            i, k = sched[q]
-            del trial[i][k]
-        trial, val = search.descend(trial)
-        if val < best - 1e-9:
-            routes, best = trial, val
-    return routes

@@ -22,14 +22,14 @@ matrix is assembled once, in CSR form, when the model is finished.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Block", "MilpModel", "ModelBuilder", "ProblemArrays"]
+__all__ = ["Block", "BlockLookup", "MilpModel", "ModelBuilder", "ProblemArrays"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -132,8 +132,47 @@ def _find_block(blocks: tuple[Block, ...], index: int) -> Block:
     return blocks[pos]
 
 
+class BlockLookup:
+    """Names of a model's index ranges: what every model with ``col_blocks`` and ``row_blocks`` shares.
+
+    :class:`MilpModel` and :class:`formulations.circuit.CircuitModel` both number their
+    variables and constraints in :class:`Block` ranges and look them up here.
+    """
+
+    col_blocks: tuple[Block, ...]
+    row_blocks: tuple[Block, ...]
+
+    def col_block(self, name: str) -> Block:
+        """Return the first column block called ``name``."""
+        for b in self.col_blocks:
+            if b.name == name:
+                return b
+        raise KeyError(f"no column block {name!r}")
+
+    def has_col_block(self, name: str) -> bool:
+        """Tell whether the model has a column block called ``name``."""
+        return any(b.name == name for b in self.col_blocks)
+
+    def col_name(self, index: int) -> str:
+        """Readable name of column ``index``."""
+        return _find_block(self.col_blocks, index).describe(index)
+
+    def row_name(self, index: int) -> str:
+        """Readable name of row ``index``."""
+        return _find_block(self.row_blocks, index).describe(index)
+
+    def row_label(self, index: int) -> str:
+        """Origin label (equation or command) of row ``index``."""
+        return _find_block(self.row_blocks, index).label
+
+    def block_values(self, x: ArrayLike, name: str) -> FloatArray:
+        """Slice a solution vector to the column block ``name``, reshaped."""
+        b = self.col_block(name)
+        return np.asarray(x, dtype=np.float64)[b.start : b.stop].reshape(b.shape)
+
+
 @dataclass(frozen=True)
-class MilpModel:
+class MilpModel(BlockLookup):
     """An immutable MILP in solver-neutral sparse form.
 
     Attributes
@@ -183,29 +222,6 @@ class MilpModel:
         """Number of structural nonzeros of ``A``."""
         return int(self.A.nnz)
 
-    def col_block(self, name: str) -> Block:
-        """Return the column block called ``name``."""
-        for b in self.col_blocks:
-            if b.name == name:
-                return b
-        raise KeyError(f"no column block {name!r}")
-
-    def has_col_block(self, name: str) -> bool:
-        """Tell whether the model has a column block called ``name``."""
-        return any(b.name == name for b in self.col_blocks)
-
-    def col_name(self, index: int) -> str:
-        """Readable name of column ``index``."""
-        return _find_block(self.col_blocks, index).describe(index)
-
-    def row_name(self, index: int) -> str:
-        """Readable name of row ``index``."""
-        return _find_block(self.row_blocks, index).describe(index)
-
-    def row_label(self, index: int) -> str:
-        """Origin label (equation or command) of row ``index``."""
-        return _find_block(self.row_blocks, index).label
-
     def col_names(self) -> list[str]:
         """Names of all columns, safe for MPS/LP files (no spaces)."""
         return _names(self.col_blocks)
@@ -213,11 +229,6 @@ class MilpModel:
     def row_names(self) -> list[str]:
         """Names of all rows, safe for MPS/LP files (no spaces)."""
         return _names(self.row_blocks)
-
-    def block_values(self, x: ArrayLike, name: str) -> FloatArray:
-        """Slice a solution vector to the column block ``name``, reshaped."""
-        b = self.col_block(name)
-        return np.asarray(x, dtype=np.float64)[b.start : b.stop].reshape(b.shape)
 
     def row_activity(self, x: ArrayLike) -> FloatArray:
         """Return ``A @ x``."""
@@ -273,8 +284,10 @@ class ModelBuilder:
     _ncols: int = 0
     _nrows: int = 0
     offset: float = 0.0
+    first_col: int = 0
 
     def __post_init__(self) -> None:
+        self._ncols = self.first_col  # a builder of columns only may continue another model's
         if self.base is not None:  # extend an existing model: new blocks go after its own
             self._ncols, self._nrows = self.base.num_cols, self.base.num_rows
             self.offset = self.base.offset
@@ -290,15 +303,17 @@ class ModelBuilder:
         ub: ArrayLike = np.inf,
         cost: ArrayLike = 0.0,
         integer: bool = False,
+        label: str | None = None,
     ) -> IntArray:
         """Allocate a block of columns and return their indices in ``shape``.
 
-        ``lb``, ``ub`` and ``cost`` broadcast to ``shape``.
+        ``lb``, ``ub`` and ``cost`` broadcast to ``shape``; ``label`` (default
+        ``name``) says where the columns come from (a command's slack).
         """
         size = int(np.prod(shape)) if shape else 1
         start = self._ncols
         self._ncols += size
-        block = Block(name, start, start + size, shape, axes, name)
+        block = Block(name, start, start + size, shape, axes, label or name)
 
         def flat(v: ArrayLike) -> FloatArray:
             return np.broadcast_to(np.asarray(v, dtype=np.float64), shape).reshape(-1).copy()
@@ -369,15 +384,25 @@ class ModelBuilder:
         if slack is not None and size:
             local = np.arange(size, dtype=np.int64)
             for sign, tag in ((1.0, "+"), (-1.0, "-")):
-                cols = self.add_cols(f"slack{tag}", (size,), ("row",), cost=float(slack))
-                self._cols[-1] = (
-                    replace(self._cols[-1][0], label=block.label),
-                    *self._cols[-1][1:],
-                )
+                cols = self.add_cols(f"slack{tag}", (size,), ("row",), cost=float(slack), label=block.label)
                 self._ri.append(local + start)
                 self._ci.append(cols.reshape(-1))
                 self._va.append(np.full(size, sign))
         return np.arange(start, start + size, dtype=np.int64).reshape(shape)
+
+    def col_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray, tuple[Block, ...]]:
+        """Cost, bounds, integrality and blocks of the columns added so far (not the base's)."""
+
+        def cat(parts: list[Any], dtype: Any) -> Any:
+            return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)
+
+        return (
+            cat([c[3] for c in self._cols], np.float64),
+            cat([c[1] for c in self._cols], np.float64),
+            cat([c[2] for c in self._cols], np.float64),
+            cat([c[4] for c in self._cols], np.bool_),
+            tuple(c[0] for c in self._cols),
+        )
 
     def add_objective_offset(self, value: float) -> None:
         """Add a constant to the objective."""

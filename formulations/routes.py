@@ -141,8 +141,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from formulations.circuit import route_objective
 from formulations.model import ProblemArrays
+from formulations.schedule import append_step, route_objective
 
 __all__ = [
     "MAX_TASKS",
@@ -175,6 +175,7 @@ _EXACT_STOP = 20  # an exact round that already found this many routes stops ear
 _PRESOLVE_COLUMNS = 10_000  # HiGHS presolve for MIPs up to this many columns (see _Master.mip)
 _FIRST_MIP_S = 10.0  # at most this long for the first MIP over the enumerated routes
 _PAIR_CHUNK = 2_000_000  # label pairs compared at once by the three-criteria dominance
+_MAX_CUTS = 2_000  # most plans the final MIP cuts off (estimates) before it stops unproven
 
 
 @dataclass(frozen=True)
@@ -186,7 +187,7 @@ class RoutesResult:
     routes : list of list of int
         Task indices per robot of the best plan (by the full objective).
     objective : float
-        Its objective (:func:`formulations.circuit.route_objective`,
+        Its objective (:func:`formulations.schedule.route_objective`,
         including the estimated lateness of unscheduled tasks) plus the soft
         rules' penalties.
     bound : float or None
@@ -574,8 +575,7 @@ class _Robot:
         pos_ok = rs.first[b] > q
         li, b = li[pos_ok], b[pos_ok]
         arrival = t[li] + self.E[node[li], b]
-        done = np.maximum(arrival, d.t_min[b])
-        late = np.maximum(0.0, done - self.tmax[b])
+        done, idle, late = append_step(d, arrival, b)
         move = self.K[node[li], b]
         nx = x[li] + move
         ok = ~(self.hard[b] & (late > 1e-9)) & (done <= self.due[b]) & (nx <= self.cap)
@@ -583,18 +583,18 @@ class _Robot:
         old = mask[li]
         for one in rs.one_hard:
             ok &= ~(((bit & one) != 0) & ((old & one) != 0))
-        li, b, done, late, move, nx, bit, old = (
+        li, b, done, idle, late, move, nx, bit, old = (
             li[ok],
             b[ok],
             done[ok],
+            idle[ok],
             late[ok],
             move[ok],
             nx[ok],
             bit[ok],
             old[ok],
         )
-        arrival = arrival[ok]
-        step = move + d.alpha_idle * (done - arrival) + d.alpha_late * late
+        step = move + d.alpha_idle * idle + d.alpha_late * late
         for one, w in rs.one_soft:
             step = step + w * (((bit & one) != 0) & ((old & one) != 0))
         npen = pen[li]
@@ -665,13 +665,16 @@ class _Robot:
         max_labels: int,
         deadline: float,
         clock: Callable[[], float],
+        per_set: bool = True,
     ) -> tuple[Routes, FloatArray]:
         """Run one labelling; returns routes and their true costs.
 
         ``mode``: ``"heuristic"`` (negative routes, mask-blind dominance),
         ``"exact"`` (negative routes, complete unless it stops early after
         finding enough) or ``"enumerate"`` (every route with reduced cost
-        ``<= gap``, the cheapest per task set).
+        ``<= gap``: with ``per_set``, only the cheapest per task set; without,
+        every undominated order, for objectives that also depend on where and
+        when a route ends).
         """
         node = np.zeros(1, dtype=np.int64)
         t = np.full(1, float(self.data.t_now))
@@ -736,7 +739,7 @@ class _Robot:
                 break
         # the true cost and mask of each found label, then back to task sequences
         picks = [(q, j) for q, sel in found for j in sel.tolist()]
-        if mode == "enumerate" and picks:  # the cheapest route per task set (the master sees only the set)
+        if mode == "enumerate" and picks and per_set:  # the cheapest route per task set (the master's view)
             q_of = np.concatenate([np.full(len(sel), q) for q, sel in found])
             j_of = np.concatenate([sel for _, sel in found])
             cost = np.concatenate(
@@ -761,6 +764,107 @@ class _Robot:
         return routes, np.array(
             [route_cost(self.data, self.index, r, self.rules) for r in routes], dtype=np.float64
         )
+
+
+class _Estimates:
+    r"""The estimated lateness of unscheduled tasks as exact rows of the final MIP.
+
+    For a task ``u`` with a finite ``t_max`` that some robot can reach from every state (the
+    *covered* tasks), the plan pays :math:`y_u = \min_k f_{ku}` when no route holds ``u``, with
+    :math:`f_{ku}` the lateness charge of appending ``u`` to robot ``k``'s route (``t_max`` against
+    the route's end plus the move; a robot whose move is impossible is never the soonest).  With
+    binaries :math:`w_{uk}` (robot ``k`` is the soonest), :math:`f_{ku} = f_{k u}(\emptyset) +
+    \sum_{r \text{ of } k} (f_{ku}(r) - f_{ku}(\emptyset)) \lambda_r`:
+
+    .. math::
+
+        \sum_k w_{uk} + \sum_r a_{ru} \lambda_r = 1, \qquad
+        y_u \ge f_{ku} - M (1 - w_{uk}), \qquad y_u \ge 0,
+
+    and the MIP minimises :math:`\sum_r c_r \lambda_r + \sum_u y_u`, so :math:`y_u` is the
+    smallest :math:`f_{ku}` (``M`` above every charge; 0 for a scheduled task).  Tasks some state
+    leaves with no possible move into them (charged nothing then) are not covered: the caller cuts
+    plans whose objective the MIP value underestimates (:func:`_cut_estimates`).
+    """
+
+    def __init__(self, data: ProblemArrays) -> None:
+        n, m = data.n, data.m
+        self.data = data
+        itself = np.vstack([np.zeros((1, m), dtype=bool), np.eye(m, dtype=bool)])  # row u + 1 is u's own
+        covered = np.zeros(m, dtype=bool)
+        for k in range(n):
+            ok = np.isfinite(np.asarray(data.K[k])) & np.isfinite(np.asarray(data.E[k]))
+            covered |= (ok | itself).all(axis=0)
+        self.tasks = np.flatnonzero(covered & np.isfinite(data.t_max)).astype(np.int64)
+        self._charges: dict[tuple[int, tuple[int, ...]], FloatArray] = {}
+
+    def charge(self, k: int, route: Sequence[int]) -> FloatArray:
+        """:math:`f_{ku}` of each covered task after ``route`` (``nan``: the move is impossible)."""
+        key = (k, tuple(route))
+        got = self._charges.get(key)
+        if got is None:
+            d = self.data
+            row, t = 0, float(d.t_now)
+            for j in route:
+                arrival = t + float(d.E[k, row, j])
+                t = max(arrival, float(d.t_min[j]))
+                row = j + 1
+            U = self.tasks
+            e = np.asarray(d.E[k, row], dtype=np.float64)[U]
+            ok = np.isfinite(e) & np.isfinite(np.asarray(d.K[k, row], dtype=np.float64)[U])
+            with np.errstate(invalid="ignore"):
+                got = np.where(ok, d.alpha_late * np.maximum(t + e - d.t_max[U], 0.0), np.nan)
+            self._charges[key] = got
+        return got
+
+    def empty_charge(self) -> float:
+        """The estimates' sum for the empty plan (covered tasks)."""
+        f = np.array([self.charge(k, ()) for k in range(self.data.n)])
+        return float(np.nanmin(np.where(np.isnan(f), np.inf, f), axis=0).sum()) if f.size else 0.0
+
+    def rows(
+        self, master: _Master, cols: Sequence[int], width: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The rows of the estimates and the new columns ``w`` and ``y``.
+
+        Returns the rows over the ``width`` model columns and the new ones, their lower and upper
+        sides, and the new columns' costs, integrality and upper bounds.
+        """
+        n, U = self.data.n, self.tasks
+        J = U.size
+        empty = np.array([self.charge(k, ()) for k in range(n)])  # (n, J)
+        F = np.array([self.charge(master.robot[c], master.routes[c]) for c in cols]).reshape(len(cols), J)
+        robot = np.array([master.robot[c] for c in cols], dtype=np.int64)
+        holds = np.zeros((len(cols), J), dtype=bool)
+        pos = {int(u): q for q, u in enumerate(U.tolist())}
+        for r, c in enumerate(cols):
+            for j in master.routes[c]:
+                if j in pos:
+                    holds[r, pos[j]] = True
+        finite = np.concatenate([F[np.isfinite(F)], empty[np.isfinite(empty)]])
+        M = float(finite.max(initial=0.0)) + 1.0
+        F, empty = np.where(np.isnan(F), M, F), np.where(np.isnan(empty), M, empty)
+        F = np.where(holds, empty[robot], F)  # a route holding u: u is scheduled, the row is slack
+        nw = J * n
+        B = np.zeros((J * n + J, width + nw + J))
+        lo = np.empty(J * n + J)
+        hi = np.empty(J * n + J)
+        for q in range(J):
+            for k in range(n):
+                r = q * n + k
+                mine = robot == k
+                B[r, : len(cols)][mine] = -(F[mine, q] - empty[k, q])
+                B[r, width + r] = -M
+                B[r, width + nw + q] = 1.0
+                lo[r], hi[r] = empty[k, q] - M, np.inf
+            a = nw + q
+            B[a, : len(cols)] = holds[:, q]
+            B[a, width + q * n : width + (q + 1) * n] = 1.0
+            lo[a] = hi[a] = 1.0
+        cost = np.concatenate([np.zeros(nw), np.ones(J)])
+        integer = np.concatenate([np.ones(nw), np.zeros(J)])
+        upper = np.concatenate([np.ones(nw), np.full(J, np.inf)])
+        return B, lo, hi, cost, integer, upper
 
 
 class _Master:
@@ -887,15 +991,29 @@ class _Master:
         return rhs
 
     def mip(
-        self, cols: Sequence[int], time_limit: float | None
+        self,
+        cols: Sequence[int],
+        time_limit: float | None,
+        cuts: Sequence[tuple[frozenset[int], frozenset[int]]] = (),
+        est: _Estimates | None = None,
     ) -> tuple[list[int], float, bool, bool] | None:
-        """Best 0/1 choice among ``cols``: (chosen columns, value, proven, infeasible), or None."""
+        r"""Best 0/1 choice among ``cols``: (chosen columns, value, proven, infeasible), or None.
+
+        ``est``: the estimated lateness of unscheduled tasks enters the value exactly through the rows
+        of :meth:`_Estimates.rows` (for the tasks it covers).
+
+        ``cuts``: plans excluded, each as (its route columns, its robots without a route): the row
+        :math:`\sum_{k \in S} \lambda_k - \sum_{k \text{ of an empty robot}} \lambda_k \le |S| - 1`
+        cuts exactly that plan (any other plan drops a column of ``S`` or gives an empty robot a route).
+        """
         from scipy.optimize import Bounds, LinearConstraint, milp
+        from scipy.sparse import csr_matrix, hstack, vstack
 
         A, cost, integer = self._system(cols, artificial=False)
-        if A.shape[1] == 0:  # type: ignore[attr-defined]
-            feasible = not self.eq.any()
-            return ([], 0.0, True, False) if feasible else ([], math.inf, True, True)
+        if A.shape[1] == 0 and (est is None or not est.tasks.size):  # type: ignore[attr-defined]
+            feasible = not self.eq.any() and not any(not ch for ch, _ in cuts)  # only the empty plan
+            value = est.empty_charge() if est is not None else 0.0
+            return ([], value, True, False) if feasible else ([], math.inf, True, True)
         # HiGHS 1.16 can stall for minutes, past its time limit, right after
         # presolving a wide set-packing model (28k columns); on a few thousand
         # columns its presolve makes the proof several times faster
@@ -903,11 +1021,30 @@ class _Master:
         if time_limit is not None:
             options["time_limit"] = max(0.01, time_limit)
         rhs = self._rhs()
+        lo, hi = np.where(self.eq, rhs, -np.inf), rhs
+        upper = np.where(integer > 0, 1.0, np.inf)
+        if est is not None and est.tasks.size:
+            width = A.shape[1]  # type: ignore[attr-defined]
+            B, blo, bhi, bcost, binteger, bupper = est.rows(self, cols, width)
+            A = vstack([hstack([A, csr_matrix((A.shape[0], B.shape[1] - width))]), csr_matrix(B)]).tocsc()  # type: ignore[attr-defined]
+            lo, hi = np.concatenate([lo, blo]), np.concatenate([hi, bhi])
+            cost = np.concatenate([cost, bcost])
+            integer = np.concatenate([integer, binteger])
+            upper = np.concatenate([upper, bupper])
+        if cuts:
+            C = np.zeros((len(cuts), A.shape[1]))  # type: ignore[attr-defined]
+            robot = np.array([self.robot[k] for k in cols], dtype=np.int64)
+            for r, (picked, empty) in enumerate(cuts):
+                C[r, : len(cols)] = np.where(np.isin(robot, list(empty)), -1.0, 0.0)
+                C[r, [p for p, k in enumerate(cols) if k in picked]] = 1.0
+            A = vstack([A, csr_matrix(C)]).tocsc()
+            lo = np.concatenate([lo, np.full(len(cuts), -np.inf)])
+            hi = np.concatenate([hi, np.array([len(ch) - 1.0 for ch, _ in cuts])])
         res = milp(
             cost,
-            constraints=LinearConstraint(A, np.where(self.eq, rhs, -np.inf), rhs),
+            constraints=LinearConstraint(A, lo, hi),
             integrality=integer,
-            bounds=Bounds(0, np.where(integer > 0, 1.0, np.inf)),
+            bounds=Bounds(0, upper),
             options=options,
         )
         if res.x is None:
@@ -943,6 +1080,44 @@ class _Master:
         for k in chosen:
             routes[self.robot[k]] = list(self.routes[k])
         return routes
+
+
+def _cut_estimates(
+    master: _Master,
+    subset: Sequence[int],
+    got: tuple[list[int], float, bool, bool] | None,
+    best_obj: float,
+    value: Callable[[Routes], float],
+    consider: Callable[[Routes], float],
+    deadline: float,
+    clock: Callable[[], float],
+    est: _Estimates | None,
+) -> tuple[tuple[list[int], float, bool, bool] | None, list[tuple[frozenset[int], frozenset[int]]]]:
+    """Re-solve the final MIP with each plan it returns cut off while estimates make it look better.
+
+    The MIP's value holds the estimated lateness of the tasks :class:`_Estimates` models and omits
+    the others'; a plan whose objective exceeds that value is cut and the MIP solved again, until its
+    value reaches the incumbent's objective (then the incumbent is optimal: every other plan within
+    the gap has a MIP value, a lower bound on its objective, at least that) or its plan's objective
+    equals its value (then that plan is).  Returns the last MIP result (``None``: stopped by the time
+    or the cut limit; its value is a proven bound otherwise) and the cuts.
+    """
+    cuts: list[tuple[frozenset[int], frozenset[int]]] = []
+    while est is not None and got is not None and got[2] and not got[3]:
+        tol = 1e-9 * max(1.0, abs(got[1]))
+        plan = master.plan(got[0])
+        if got[1] >= best_obj - tol or value(plan) <= got[1] + tol:
+            break
+        left = deadline - clock()
+        if left <= 0 or len(cuts) >= _MAX_CUTS:
+            return None, cuts
+        cuts.append((frozenset(got[0]), frozenset(i for i in range(master.n) if not plan[i])))
+        got = master.mip(subset, None if math.isinf(deadline) else left, cuts, est)
+        if got is not None and got[3]:  # every plan within the gap is cut: the incumbent is optimal
+            return ([], best_obj, True, False), cuts
+        if got is not None:
+            best_obj = consider(master.plan(got[0]))
+    return got, cuts
 
 
 def solve_routes(
@@ -1022,6 +1197,12 @@ def solve_routes(
             pen += sum(route_cost(data, i, r, rs) - route_cost(data, i, r) for i, r in enumerate(routes) if r)
         return route_objective(data, routes) + pen
 
+    # the estimated lateness of unscheduled tasks is not a sum over routes (module docstring): when it
+    # can be charged, the enumeration keeps every order of a task set (the estimate depends on where
+    # and when a route ends) and the final MIP is re-solved with each plan it returns cut off until
+    # its set-partitioning value reaches the incumbent's objective
+    estimates = bool(data.alpha_late > 0 and np.isfinite(data.t_max).any())
+    est = _Estimates(data) if estimates else None
     best_routes = start
     best_obj = value(start)
     bound: float | None = None
@@ -1035,16 +1216,25 @@ def solve_routes(
             )
         return RoutesResult(best_routes, best_obj, bound, proven, lp_bound, dict(stats))
 
-    def consider(routes: Routes) -> None:
+    def consider(routes: Routes) -> float:
+        """Keep ``routes`` if better; returns the incumbent's objective."""
         nonlocal best_routes, best_obj
         obj = value(routes)
         if obj < best_obj - 1e-12:
             best_routes, best_obj = routes, obj
+        return best_obj
 
     def gap_to_incumbent() -> float:
-        """UB - z_LP with UB the incumbent's set-partitioning value (no estimates); inf without one."""
+        """UB - z_LP with UB the incumbent's objective; inf without one.
+
+        Without estimates UB is the incumbent's set-partitioning value; with them its full objective:
+        a plan better than the incumbent has a set-partitioning value below that, so every route of
+        it has a reduced cost within the gap.
+        """
         if not math.isfinite(best_obj):
             return math.inf
+        if estimates:
+            return best_obj - z + 1e-9 * max(1.0, abs(z))
         incumbent = sum(route_cost(data, i, r, rs) for i, r in enumerate(best_routes)) + rs.master_penalty(
             best_routes
         )
@@ -1096,7 +1286,7 @@ def solve_routes(
     # 2. an upper bound from the generated columns
     left = deadline - clock()
     share = None if time_limit is None else max(0.01, min(0.1 * time_limit, left / 2))
-    got = master.mip(list(range(len(master.cost))), share)
+    got = master.mip(list(range(len(master.cost))), share, est=est)
     if got is not None and not got[3]:
         consider(master.plan(got[0]))
     if best_obj <= z + 1e-9 * max(1.0, abs(z)):
@@ -1120,6 +1310,7 @@ def solve_routes(
                 max_labels=max_labels,
                 deadline=deadline,
                 clock=clock,
+                per_set=not estimates,
             )
             cols += [
                 k
@@ -1154,7 +1345,7 @@ def solve_routes(
         within = {k for k, rc in zip(cols, red.tolist(), strict=True) if rc <= gap + _EPS}
         subset = sorted(within | incumbent_columns())
         share = min(left / 3, _FIRST_MIP_S) if stage == "first" else (None if time_limit is None else left)
-        got = master.mip(subset, share)
+        got = master.mip(subset, share, est=est)
         if got is not None and got[3] and not math.isfinite(best_obj):
             # every feasible route (the cheapest per task set) was enumerated: no plan meets the rules
             stats["mip_s"] = clock() - t2
@@ -1162,10 +1353,14 @@ def solve_routes(
         if got is not None and not got[3]:
             consider(master.plan(got[0]))
         if stage == "final":
+            got, cuts = _cut_estimates(master, subset, got, best_obj, value, consider, deadline, clock, est)
             stats["mip_s"] = clock() - t2
             stats["final_columns"] = len(subset)
+            stats["cuts"] = len(cuts)
             if got is None or not got[2]:
-                stats["stopped"] = "final MIP: time limit"
+                stats["stopped"] = (
+                    "final MIP: cut limit" if len(cuts) >= _MAX_CUTS else "final MIP: time limit"
+                )
                 return result(False)
-            bound = max(z, got[1])
+            bound = max(z, min(got[1], best_obj))  # the incumbent's columns are in the MIP (or cut as worse)
     return result(best_obj <= bound + 1e-9 * max(1.0, abs(bound)))

@@ -190,6 +190,14 @@ def generate(
     ------
     InstanceError
         On an unknown family or a bad size, seed or horizon (the field is named).
+
+    Examples
+    --------
+    >>> inst = generate("clustered", 3, 20, seed=7)
+    >>> inst.name, inst.n, inst.m
+    ('clustered-3x20-s7', 3, 20)
+    >>> generate("clustered", 3, 20, seed=7) == inst
+    True
     """
     if family not in _BUILDERS:
         raise InstanceError("family", f"unknown family {family!r}; choose from {', '.join(FAMILIES)}")

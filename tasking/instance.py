@@ -12,13 +12,14 @@ from numpy.typing import NDArray
 
 from formulations.costmodel import CostModel, CostModelError
 from formulations.model import ProblemArrays
+from tasking.errors import InputError
 
 __all__ = ["CostModel", "Instance", "InstanceError", "Robot", "Task"]
 
 FloatArray = NDArray[np.float64]
 
 
-class InstanceError(ValueError):
+class InstanceError(InputError):
     """Invalid instance data.
 
     Attributes

@@ -1,6 +1,6 @@
 """Instance JSON: load, validate and dump.
 
-The schema is documented in the README ("Instance files").  Every problem is
+The schema is documented in ``docs/formats/instances.md``.  Every problem is
 reported as an :class:`~tasking.instance.InstanceError` naming the field.
 """
 
@@ -129,6 +129,12 @@ def load_instance(path: str | Path) -> Instance:
     ------
     InstanceError
         If the file is missing, is not JSON, or holds invalid data.
+
+    Examples
+    --------
+    >>> inst = load_instance("instances/two_rooms.json")
+    >>> inst.n, inst.m, [r.id for r in inst.robots]
+    (2, 18, ['uav1', 'uav2'])
     """
     return instance_from_dict(read_json(path, InstanceError))
 

@@ -388,7 +388,7 @@ def validate(
     ----------
     instance : Instance
         The instance the plan was made for (for a planner's result, its
-        prepared instance: :meth:`tasking.planner.Planner.prepare`).
+        prepared instance: :func:`tasking.commands.application.prepare`).
     plan : Plan
         The plan; its ``precedences`` shape the recomputed schedule.
     rel_tol, abs_tol : float
@@ -396,7 +396,7 @@ def validate(
     constraints : sequence of constraint objects, optional
         Hard constraints to check as well (anything with ``hard``, ``label``
         and ``check(instance, routes, evaluation)``, e.g.
-        :meth:`tasking.command_log.Directives.constraints`).
+        :meth:`tasking.commands.recency.Directives.constraints`).
 
     Returns
     -------
@@ -407,6 +407,14 @@ def validate(
         given, and any reported figure (completion times, idle, lateness,
         travel cost, revenue, objective) that does not match the
         recomputation (within ``rel_tol`` relative plus ``abs_tol`` absolute).
+
+    Examples
+    --------
+    >>> from tasking import load_instance, solve
+    >>> inst = load_instance("instances/tiny_line.json")
+    >>> plan = solve(inst, method="greedy")
+    >>> validate(inst, plan)
+    []
     """
     if not plan.status.has_plan:
         return [] if not any(plan.routes.values()) else [f"status {plan.status.value} but routes given"]

@@ -5,7 +5,7 @@ CP-SAT scale times by 1000 and costs by up to 10^6 into 64-bit integers, and sum
 terms must stay far below 2^63 (and below 2^53, where floats hold integers exactly).  A value
 beyond its range is refused with the field named instead of overflowing inside a solver.
 
-The table (``RANGES``) is what the README's file-format sections show.  The checks run where files
+The table (``RANGES``) is what the file-format pages of ``docs/formats/`` show.  The checks run where files
 are read (:func:`tasking.io.instance_from_dict`, :func:`tasking.io.task_from_dict`, the command
 parsers): instances derived inside the library (a preference factor applied to the costs) may go
 beyond the file ranges, and the peers' integer scaling refuses what it cannot hold by name.
@@ -45,7 +45,7 @@ class Range:
         return None
 
 
-#: The documented ranges, by kind of number (see the README's "Numeric ranges").
+#: The documented ranges, by kind of number (``docs/formats/limits.md``).
 RANGES: dict[str, Range] = {
     "cost": Range(0.0, 1e6),  # costs[i][a][b]; null / "inf" mark an impossible move
     "time": Range(0.0, 1e6),  # times[i][a][b], service_time, command durations

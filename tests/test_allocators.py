@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_costs import line, random_log
 
-from tasking.allocators import (
+from tasking.allocation.allocators import (
     ALLOCATOR_NAMES,
     Allocator,
     Assignment,
@@ -23,9 +23,9 @@ from tasking.allocators import (
     check_costs,
     get_allocator,
 )
-from tasking.command_log import CommandLog
+from tasking.allocation.modifiers import instant_costs, instant_pipeline, modify_costs, violations
 from tasking.commands import Assign, Forbid, Interrupt, Prefer, Resume
-from tasking.costs import instant_costs, instant_pipeline, modify_costs, violations
+from tasking.commands.recency import CommandLog
 
 INF = math.inf
 SETTINGS = settings(

@@ -13,7 +13,7 @@ import pytest
 from tasking.commands import Assign, load_commands
 from tasking.instance import Instance
 from tasking.io import load_instance
-from tasking.mission import MissionResult, run_mission
+from tasking.planning.mission import MissionResult, run_mission
 
 INSTANCES = Path(__file__).resolve().parent.parent / "instances"
 SUPERVISOR = INSTANCES / "commands" / "robocup2009_supervisor.json"

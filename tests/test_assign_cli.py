@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from conftest import strict_json
 
-from tasking import assign_cli
-from tasking.allocators import ALLOCATOR_NAMES, get_allocator
+from tasking.allocation.allocators import ALLOCATOR_NAMES, get_allocator
+from tasking.cli import assign as assign_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 INF = math.inf

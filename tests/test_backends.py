@@ -28,7 +28,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from formulations.model import Block, MilpModel, ModelBuilder
-from tasking.backends import (
+from tasking.instance import Instance
+from tasking.io import load_instance
+from tasking.plan import Plan, Status, evaluate, validate
+from tasking.planning.backends import (
     BACKENDS,
     BackendSpec,
     BackendUnavailableError,
@@ -36,11 +39,8 @@ from tasking.backends import (
     get_backend,
     is_available,
 )
-from tasking.backends.base import Capabilities, SolveOptions, SolverResult, relative_gap
-from tasking.instance import Instance
-from tasking.io import load_instance
-from tasking.plan import Plan, Status, evaluate, validate
-from tasking.planner import PlanIncumbent, Planner
+from tasking.planning.backends.base import Capabilities, SolveOptions, SolverResult, relative_gap
+from tasking.planning.milp import PlanIncumbent, Planner
 from tasking.testing.brute_force import brute_force
 from tasking.testing.strategies import instances, property_settings, time_window_instances
 
@@ -268,7 +268,7 @@ def test_registry_names_packages_and_extras() -> None:
 
 def test_missing_backend_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
     fake = BackendSpec(
-        "tasking.backends.no_such_module", "NoSuchBackend", "tasking_no_such_solver", "nosolver"
+        "tasking.planning.backends.no_such_module", "NoSuchBackend", "tasking_no_such_solver", "nosolver"
     )
     monkeypatch.setitem(BACKENDS, "fake", fake)
     assert not is_available("fake") and "fake" not in available_backends()
@@ -515,6 +515,46 @@ def test_mip_start_keeps_the_optimum(name: str, case: str) -> None:
         assert plan.status is Status.OPTIMAL, plan.message
         check_plan(instance, plan)
         assert plan.objective == approx(optimum)
+
+
+@pytest.mark.parametrize("name", backends(lambda c: c.mip_start and c.callbacks and c.model == "milp"))
+def test_mip_start_is_the_first_incumbent_reported(name: str) -> None:
+    # a start the solver uses is reported as an incumbent (HiGHS: first; SCIP completes the partial
+    # solution after its trivial heuristic); -12 (items 0 and 2) is found by neither without the start,
+    # so a start that is dropped on the way fails here (the optimum alone cannot tell)
+    model = knapsack()
+    start = np.array([1.0, 0.0, 1.0, 0.0])
+    seen: list[Any] = []
+    res = solve_model(name, model, OPTIONS, callback=seen.append, start=start)
+    assert res.status is Status.OPTIMAL and res.objective == approx(-18.0)
+    used = [inc for inc in seen if inc.objective == approx(-12.0)]
+    assert used and np.allclose(used[0].x, start), [inc.objective for inc in seen]
+    if name == "highs":  # HiGHS checks a start before any heuristic
+        assert seen[0] is used[0]
+    control: list[Any] = []
+    solve_model(name, model, OPTIONS, callback=control.append)
+    assert all(inc.objective != approx(-12.0) for inc in control)
+
+
+@pytest.mark.parametrize("case", ["two_robots_explicit", "heterogeneous"])
+@pytest.mark.parametrize("name", backends(lambda c: c.mip_start and c.callbacks))
+def test_route_start_is_the_first_incumbent(name: str, case: str) -> None:
+    # the optimal routes of two robots swapped: a feasible, worse plan that every backend reports
+    # first when it takes the start, and never reaches without it
+    instance, p, optimum, routes = _expected(case)
+    first, *_, last = list(routes)
+    start = {first: routes[last], last: routes[first]}
+    worse = evaluate(instance, start, p)
+    assert not worse.violations and worse.objective > optimum + 1.0
+    planner = Planner(backend=name, options=OPTIONS)
+    seen: list[PlanIncumbent] = []
+    plan = planner.solve(instance, p, start=start, callback=seen.append)
+    assert plan.status is Status.OPTIMAL and plan.objective == approx(optimum)
+    assert seen and seen[0].objective == approx(worse.objective), [i.objective for i in seen]
+    assert {r: ts for r, ts in seen[0].routes.items() if ts} == start
+    control: list[PlanIncumbent] = []
+    planner.solve(instance, p, callback=control.append)
+    assert all(i.objective != approx(worse.objective) for i in control)
 
 
 @pytest.mark.parametrize("presolve_stats", [False, True])

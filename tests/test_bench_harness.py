@@ -30,9 +30,10 @@ from bench.harness.specs import (
 )
 from bench.harness.suites import SUITES, get_suite
 from bench.harness.sweep import collect, run_suite
+from tasking.commands.application import prepare
 from tasking.families import generate
 from tasking.plan import Plan, Status, plan_from_routes, validate
-from tasking.planner import Planner
+from tasking.planning.milp import Planner
 
 TINY = InstanceSpec(file="instances/tiny_line.json")  # hand-computed optimum -23 (a, b, c)
 SMALL = InstanceSpec(family="uniform", n=2, m=4, seed=0)
@@ -67,8 +68,7 @@ def fake_idle(instance: Any, horizon: int, commands: Any, *, time_limit: float, 
 
 
 def fake_unsupported(instance: Any, horizon: int, commands: Any, *, time_limit: float, seed: int) -> Any:
-    class UnsupportedCommandError(ValueError):
-        pass
+    from tasking.errors import UnsupportedCommandError  # matched by class, not by name
 
     raise UnsupportedCommandError("hard groups are not supported")
 
@@ -153,7 +153,7 @@ def test_random_commands_are_deterministic_and_feasible() -> None:
     assert len(named) == len(set(named)) == 5  # no task named twice: no conflict between them
     plan = Planner("exact", "highs").solve(inst, inst.horizon, cmds)
     assert plan.status is Status.OPTIMAL and not plan.refused
-    prep = Planner().prepare(inst, cmds)
+    prep = prepare(inst, cmds)
     assert validate(prep.instance, plan) == []
     assert prep.directives.violations(prep.instance, plan.routes) == []
 

@@ -4,7 +4,8 @@ from pathlib import Path
 import pytest
 from conftest import strict_json
 
-from tasking.cli import EXIT_INFEASIBLE, _exit_code, main
+from tasking.cli import EXIT_INFEASIBLE, main
+from tasking.cli.common import exit_code as _exit_code
 from tasking.io import load_instance
 from tasking.plan import Plan, Status, evaluate, validate
 
@@ -323,8 +324,8 @@ def test_anytime_bad_input_is_one_line(capsys, tmp_path, monkeypatch):
     assert code == 1 and "--method" in err and len(err.strip().splitlines()) == 1
     code, out, err = run(capsys, "anytime", TWO, "--seed", "-1")
     assert code == 1 and "--seed" in err
-    import tasking.peers
+    import tasking.planning.peers
 
-    monkeypatch.setattr(tasking.peers, "peer_available", lambda name: False)
+    monkeypatch.setattr(tasking.planning.peers, "peer_available", lambda name: False)
     code, out, err = run(capsys, "anytime", TWO, "--method", "ortools")
     assert code == 1 and "not installed" in err and len(err.strip().splitlines()) == 1

@@ -17,12 +17,13 @@ import pytest
 from hypothesis import given
 
 from formulations.routes import MAX_TASKS, route_cost, solve_routes
-from tasking.colgen import colgen_plan
 from tasking.commands import Group, Prefer
+from tasking.commands.application import prepare
 from tasking.families import generate
 from tasking.instance import Instance, Robot, Task
-from tasking.local_search import UnsupportedCommandError
 from tasking.plan import Status, validate
+from tasking.planning.colgen import colgen_plan
+from tasking.planning.lns import UnsupportedCommandError
 from tasking.testing.brute_force import brute_force, is_separable
 from tasking.testing.strategies import instances, property_settings, time_window_instances
 
@@ -57,8 +58,8 @@ def test_optimum_with_windows_hard_deadlines_and_estimates(instance: Instance) -
 @pytest.mark.parametrize("seed", [0, 1])
 def test_time_window_family_matches_cpsat(seed: int) -> None:
     pytest.importorskip("ortools.sat.python.cp_model")
-    from tasking.backends import SolveOptions
-    from tasking.planner import Planner
+    from tasking.planning.backends import SolveOptions
+    from tasking.planning.milp import Planner
 
     inst = generate("time_windows", 3, 10, seed)
     ours = colgen_plan(inst)
@@ -76,9 +77,8 @@ def test_hard_groups_are_refused_and_soft_commands_applied() -> None:
         colgen_plan(inst, commands=[Group(tasks=("t1", "t2"), min_tasks=2)])
     soft = [Prefer(robots=("r1",), tasks=("t1", "t2"), factor=3.0)]
     plan = colgen_plan(inst, commands=soft)
-    from tasking.planner import Planner
 
-    edited = Planner().prepare(inst, soft).instance
+    edited = prepare(inst, soft).instance
     assert plan.status is Status.OPTIMAL and validate(edited, plan) == []
     assert plan.objective == pytest.approx(brute_force(edited)[0], rel=1e-9, abs=1e-6)
 

@@ -22,7 +22,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from tasking.colgen import colgen_plan
 from tasking.commands import Assign, Command, ExcludeSequence, Forbid
 from tasking.constraints import (
     Constraint,
@@ -35,6 +34,7 @@ from tasking.constraints import (
 from tasking.families import generate
 from tasking.instance import Instance
 from tasking.plan import Status, validate
+from tasking.planning.colgen import colgen_plan
 from tasking.testing.brute_force import is_separable, reference
 from tasking.testing.strategies import command_sets, property_settings, small_instances
 
@@ -89,8 +89,8 @@ def test_soft_kinds_with_time_windows_match_the_brute_force(instance: Instance, 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_larger_mixes_match_cpsat(seed: int) -> None:
     pytest.importorskip("ortools.sat.python.cp_model")
-    from tasking.backends import SolveOptions
-    from tasking.planner import Planner
+    from tasking.planning.backends import SolveOptions
+    from tasking.planning.milp import Planner
 
     inst = generate("time_windows", 3, 8, seed)
     ids = [t.id for t in inst.tasks]

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from tasking.command_log import CommandLog, MissionState
 from tasking.commands import (
     AddTask,
     Assign,
@@ -23,6 +22,8 @@ from tasking.commands import (
     command_to_dict,
     commands_from_json,
 )
+from tasking.commands.application import prepare
+from tasking.commands.recency import CommandLog, MissionState
 from tasking.instance import Instance, Robot, Task
 
 
@@ -169,9 +170,8 @@ def test_json_round_trip_of_every_kind():
 
 
 def test_commands_about_a_deleted_task_lapse():
-    from tasking.planner import Planner
 
-    prep = Planner().prepare(inst(), [Assign(task="a", robot="r0"), DeleteTask(task="a")])
+    prep = prepare(inst(), [Assign(task="a", robot="r0"), DeleteTask(task="a")])
     assert prep.directives.lapsed == ("#0 assign a to r0: task a is done",)
     assert [t.id for t in prep.instance.tasks] == ["b", "c"]
 

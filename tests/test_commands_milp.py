@@ -11,11 +11,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from formulations import get_formulation
-from tasking.command_log import CommandLog
 from tasking.commands import Assign, ExcludeSequence, Forbid, Group, Interrupt, Prefer, Resume
+from tasking.commands.application import prepare
+from tasking.commands.recency import CommandLog
 from tasking.instance import Instance, Robot, Task
 from tasking.plan import Status, evaluate, validate
-from tasking.planner import Planner
+from tasking.planning.milp import Planner
 
 FORMULATIONS = ("exact", "thesis")
 
@@ -159,7 +160,7 @@ def test_every_command_row_carries_its_label(formulation):
 
 def test_extending_a_built_model_equals_building_with_the_requirements():
     inst = line()
-    prep = Planner().prepare(inst, [Assign(task="t1", robot="b", within_first=2), Group(tasks=("t0", "t2"))])
+    prep = prepare(inst, [Assign(task="t1", robot="b", within_first=2), Group(tasks=("t0", "t2"))])
     form = get_formulation("exact")
     data = prep.instance.arrays()
     direct = form.build(data, prep.requirements)
@@ -213,7 +214,7 @@ def test_soft_commands_change_costs_not_feasibility():
         Group(tasks=("t0", "t1", "t2", "t3"), hard=False),
         Interrupt(robot="b", hard=False),
     ]
-    prep = Planner().prepare(inst, soft)
+    prep = prepare(inst, soft)
     assert prep.requirements == []
     plan = Planner().solve(inst, commands=soft)
     assert plan.status is Status.OPTIMAL and validate(prep.instance, plan) == []

@@ -71,10 +71,10 @@ class Console:
     """The console server on a free loopback port, in a daemon thread."""
 
     def __init__(self, scenario: Path, log: Path) -> None:
-        from tasking.backends import SolveOptions
         from tasking.console.app import create_app
         from tasking.console.driver import Driver
-        from tasking.planner import Planner
+        from tasking.planning.backends import SolveOptions
+        from tasking.planning.milp import Planner
         from tasking.sim import load_scenario
         from tasking.sim.live import LiveMission
 

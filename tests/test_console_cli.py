@@ -48,7 +48,7 @@ def test_bad_input_is_one_line_and_exit_1(argv, needle, capsys):
 
 
 def test_a_token_is_required_off_the_loopback():
-    from tasking.console.cli import token_for
+    from tasking.cli.console import token_for
 
     assert token_for("127.0.0.1", None, lambda: "generated!") is None
     assert token_for("::1", None, lambda: "generated!") is None

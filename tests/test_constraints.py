@@ -23,6 +23,7 @@ from tasking.commands import (
     command_to_dict,
     commands_from_json,
 )
+from tasking.commands.application import prepare
 from tasking.constraints import (
     Constraint,
     DifferentRobots,
@@ -31,9 +32,9 @@ from tasking.constraints import (
     SameRobot,
     UnsupportedConstraintError,
 )
-from tasking.local_search import anytime_plan
 from tasking.plan import Status, evaluate, validate
-from tasking.planner import Planner
+from tasking.planning.lns import lns_plan
+from tasking.planning.milp import Planner
 from tasking.testing import check_constraint, reference
 from tasking.testing.strategies import command_sets, property_settings, small_instances
 
@@ -271,9 +272,9 @@ def test_user_constraint_solves_on_every_exact_method(backend: str) -> None:
 def test_user_constraint_with_the_lns() -> None:
     inst = line()
     cmd = AtMost(robot="a", tasks=("t2", "t3"), most=1)
-    plan = anytime_plan(inst, commands=[cmd], time_limit=0.0)
+    plan = lns_plan(inst, commands=[cmd], time_limit=0.0)
     assert cmd.check(inst, plan.routes, evaluate(inst, plan.routes)) == []
-    last = anytime_plan(inst, commands=[CheckOnly()], time_limit=0.0)
+    last = lns_plan(inst, commands=[CheckOnly()], time_limit=0.0)
     assert all(not r or r[-1] != "t1" for r in last.routes.values())
 
 
@@ -347,7 +348,7 @@ def test_lns_refuses_a_cycle_instead_of_returning_it() -> None:
     # a hard precedence on the LNS with a cycle: refused by the search, not returned broken
     inst = line()
     with pytest.raises(ValueError, match="no plan meeting the hard commands"):
-        anytime_plan(
+        lns_plan(
             inst,
             commands=[
                 Assign(task="t1"),
@@ -370,10 +371,9 @@ def test_readme_user_constraint_and_testing_sections_run_together(monkeypatch: p
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    text = (root / "README.md").read_text()
+    text = (root / "docs" / "tutorials" / "constraint.md").read_text()  # moved from the README
     example = next(b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if "class AtMost" in b)
-    section = text.split("## Testing your own constraint", 1)[1]
-    kit = re.findall(r"```py\n(.*?)```", section, flags=re.S)[0]
+    kit = next(b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if "check_constraint(" in b)
     assert len(kit.strip().splitlines()) <= 10
     monkeypatch.chdir(root)
     exec(compile(example + "\n" + kit, "README.md", "exec"), {})
@@ -383,7 +383,7 @@ def test_readme_user_constraint_and_testing_sections_run_together(monkeypatch: p
 
 
 def test_instant_pipeline_gives_each_kind_its_one_task_meaning() -> None:
-    from tasking.costs import instant_pipeline, violations
+    from tasking.allocation.modifiers import instant_pipeline, violations
 
     inst = line()
     ids = ([r.id for r in inst.robots], [t.id for t in inst.tasks])
@@ -405,7 +405,7 @@ def test_instant_pipeline_gives_each_kind_its_one_task_meaning() -> None:
 
 
 def test_colgen_refuses_constraint_objects_by_name() -> None:
-    from tasking.colgen import colgen_plan
+    from tasking.planning.colgen import colgen_plan
 
     with pytest.raises(
         UnsupportedConstraintError, match=r"'#0 t1 before t2': colgen cannot enforce it \(a precedence"
@@ -417,7 +417,7 @@ def test_colgen_refuses_constraint_objects_by_name() -> None:
 
 @pytest.mark.parametrize("peer", ["ortools", "pyvrp"])
 def test_peers_translate_what_they_can_and_list_the_rest(peer: str) -> None:
-    from tasking.peers import peer_available, solve_peer
+    from tasking.planning.peers import peer_available, solve_peer
 
     if not peer_available(peer):
         pytest.skip(f"{peer} not installed")
@@ -428,7 +428,7 @@ def test_peers_translate_what_they_can_and_list_the_rest(peer: str) -> None:
         SameRobot(tasks=("t1", "t3")),
     ]
     res = solve_peer(peer, inst, commands=cmds, time_limit=1.0)
-    prep = Planner().prepare(inst, cmds)
+    prep = prepare(inst, cmds)
     untranslated = {u.split(": ")[0] for u in res.untranslated}
     expected = {"#0 t1 before t2 by at least 3", "#2 t1, t3 on one robot"} if peer == "pyvrp" else set()
     assert untranslated == expected

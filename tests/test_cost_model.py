@@ -13,14 +13,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from formulations.costmodel import CostModel, CostModelError
-from tasking.command_log import CommandLog
 from tasking.commands import Prefer
+from tasking.commands.recency import CommandLog
 from tasking.families import generate
-from tasking.heuristics import greedy_plan
 from tasking.instance import Instance, InstanceError, Robot, Task
 from tasking.io import instance_from_dict, instance_to_dict, load_instance, save_instance
-from tasking.local_search import anytime_plan
 from tasking.plan import evaluate, validate
+from tasking.planning.greedy import greedy_plan
+from tasking.planning.lns import lns_plan
 from tasking.testing.strategies import instances, property_settings
 
 INSTANCES = Path(__file__).resolve().parent.parent / "instances"
@@ -224,8 +224,8 @@ def test_type_level_errors_name_the_field() -> None:
 def _same_plans(shared: Instance, alone: Instance) -> None:
     g1, g2 = greedy_plan(shared), greedy_plan(alone)
     assert g1 == g2
-    p1 = anytime_plan(shared, time_limit=0.3, seed=1, clock=_ticks())
-    p2 = anytime_plan(alone, time_limit=0.3, seed=1, clock=_ticks())
+    p1 = lns_plan(shared, time_limit=0.3, seed=1, clock=_ticks())
+    p2 = lns_plan(alone, time_limit=0.3, seed=1, clock=_ticks())
     assert p1.routes == p2.routes and p1.objective == p2.objective
     assert not validate(shared, p1) and not validate(alone, p2)
     e1, e2 = evaluate(shared, g1), evaluate(alone, g2)

@@ -1,9 +1,9 @@
 """The instantaneous cost-modifier stage (thesis 5.3.3, Figure 5.4) against a slow reference.
 
 ``reference_costs`` below recomputes the modified costs cell by cell straight
-from the commands, following the recency rules of the ``tasking.command_log``
+from the commands, following the recency rules of the ``tasking.commands.recency``
 module docstring and the README ("Recency, on pairs only") and the Figure
-5.4 hierarchy documented in ``tasking.costs``;
+5.4 hierarchy documented in ``tasking.allocation.modifiers``;
 it shares no code with ``CommandLog.resolve`` or ``modify_costs``.
 ``random_log`` draws valid instances and command logs directly (no
 filtering).  ``test_allocators`` imports both.
@@ -21,10 +21,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tasking.allocators import ALLOCATOR_NAMES, get_allocator
-from tasking.command_log import CommandLog, Directives
-from tasking.commands import Assign, Command, Forbid, Interrupt, Prefer, Resume
-from tasking.costs import (
+from tasking.allocation.allocators import ALLOCATOR_NAMES, get_allocator
+from tasking.allocation.modifiers import (
     ModifiedCosts,
     instant_costs,
     instant_pipeline,
@@ -32,6 +30,8 @@ from tasking.costs import (
     refuse_newest,
     violations,
 )
+from tasking.commands import Assign, Command, Forbid, Interrupt, Prefer, Resume
+from tasking.commands.recency import CommandLog, Directives
 from tasking.instance import Instance, Robot, Task
 
 INF = math.inf

@@ -24,12 +24,12 @@ from formulations.circuit import CircuitFormulation, CircuitModel, route_objecti
 from formulations.exact import ExactFormulation
 from formulations.model import ProblemArrays
 from formulations.requirements import AssignReq, ExcludeReq, ForbidReq, GroupReq, Requirement
-from tasking.backends.base import Incumbent, SolveOptions, SolverResult
-from tasking.backends.cpsat import CpSatBackend, to_cp_model
-from tasking.backends.highs import HighsBackend
 from tasking.instance import Instance, Robot, Task
 from tasking.io import load_instance
 from tasking.plan import Status, evaluate
+from tasking.planning.backends.base import Incumbent, SolveOptions, SolverResult
+from tasking.planning.backends.cpsat import CpSatBackend, to_cp_model
+from tasking.planning.backends.highs import HighsBackend
 from tasking.testing.strategies import instances, property_settings, time_window_instances
 
 pytest.importorskip("ortools.sat.python.cp_model")
@@ -392,7 +392,7 @@ def test_infeasible_commands_are_named_by_a_minimal_core() -> None:
     assert {model.row_label(r) for r in res.iis_rows} == {"assign", "forbid"}
     assert all(model.row_name(r).startswith(("(5.26)", "(5.29)")) for r in res.iis_rows)
     # the planner's feasibility check zeroes the objective
-    feas = replace(model, c=np.zeros_like(model.c))  # what tasking.planner._feasibility does
+    feas = replace(model, c=np.zeros_like(model.c))  # what tasking.planning.milp._feasibility does
     assert not feas.has_objective and not model.without_objective().has_objective
     again = CpSatBackend().solve(feas, OPTS)
     assert again.status is Status.INFEASIBLE and set(again.iis_rows) == set(res.iis_rows)

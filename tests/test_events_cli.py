@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 from conftest import strict_json
 
+from tasking.cli.events import EXIT_INPUT, EXIT_OK, add_parser, run
 from tasking.events import Event, event_from_json, write_stream
-from tasking.events.cli import EXIT_INPUT, EXIT_OK, add_parser, run
 
 ROOT = Path(__file__).resolve().parents[1]
 INST = ROOT / "instances" / "events"

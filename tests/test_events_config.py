@@ -7,15 +7,15 @@ from tasking.events import (
     OPERATORS,
     And,
     Change,
-    Collection,
     Count,
     EventError,
     Expression,
     Filter,
+    FollowedBy,
+    Gather,
     Negation,
     Or,
     Rules,
-    Sequence,
     SignOfLife,
     TagConfig,
     demos,
@@ -35,7 +35,7 @@ ONE_OF_EACH = [
     Negation(output="no.victim", event="victim.seen", within=60, repeat=True, robot="team"),
     And(output="ladder.stable", events=("c.a", "c.b", "c.c"), within=1.0, min_count=2),
     Or(output="victim.any", events=("victim.seen", "victim.found"), once_per_instant=True),
-    Sequence(
+    FollowedBy(
         output="robot.stuck",
         first="motion.wantsToMove",
         second="!robot.moved",
@@ -49,7 +49,7 @@ ONE_OF_EACH = [
     ),
     Count(output="goals.last3", events=("goal.own", "goal.opponent"), labels=("own", "opp"), last=3),
     Count(output="victim.hotspot", events=("victim.seen",), within=30, at_least=3),
-    Collection(output="machine.ready", require=(("material.leg", 4), ("material.seat", 1)), within=600),
+    Gather(output="machine.ready", require=(("material.leg", 4), ("material.seat", 1)), within=600),
     Filter(
         output="superiority.own",
         events=("goals.last3",),
@@ -92,9 +92,9 @@ def test_definitions_from_json_accept_the_file_forms():
     )
     assert isinstance(op, Count) and op.labels == ("own",) and op.events == ("g.own",)
     col = operator_from_dict({"op": "collection", "output": "r", "require": ["leg", "leg", "seat"]})
-    assert isinstance(col, Collection) and col.require == (("leg", 2), ("seat", 1))
+    assert isinstance(col, Gather) and col.require == (("leg", 2), ("seat", 1))
     seq = operator_from_dict({"op": "sequence", "output": "s", "first": "a", "second": "b", "interrupt": "x"})
-    assert isinstance(seq, Sequence) and seq.interrupt == ("x",)
+    assert isinstance(seq, FollowedBy) and seq.interrupt == ("x",)
 
 
 @pytest.mark.parametrize(

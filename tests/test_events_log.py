@@ -13,9 +13,9 @@ from tasking.events import (
     Event,
     EventError,
     EventLog,
+    FollowedBy,
     Pipeline,
     PolicyManager,
-    Sequence,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -122,7 +122,7 @@ def test_foreign_files_are_refused(tmp_path):
 def test_pipeline_logs_every_event_with_its_sent_flag(tmp_path):
     mgr = PolicyManager(default="silent")
     mgr.define("criticality.warning", "S+")
-    op = Sequence(output="robot.stuck", first="w", second="!m", within=1.0, criticality="warning")  # type: ignore[arg-type]
+    op = FollowedBy(output="robot.stuck", first="w", second="!m", within=1.0, criticality="warning")  # type: ignore[arg-type]
     with EventLog(tmp_path / "pipe.db") as lg:
         pipe = Pipeline([op], mgr, log=lg)
         with lg.batch():

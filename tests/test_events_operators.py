@@ -7,7 +7,6 @@ from hypothesis import strategies as st
 from tasking.events import (
     And,
     Change,
-    Collection,
     Count,
     Criticality,
     Engine,
@@ -15,9 +14,10 @@ from tasking.events import (
     EventError,
     Expression,
     Filter,
+    FollowedBy,
+    Gather,
     Negation,
     Or,
-    Sequence,
     SignOfLife,
 )
 
@@ -185,7 +185,7 @@ def test_or_copies_the_alternative_and_can_raise_once_per_instant():
 
 # ---------------------------------------------------------------------------- sequence
 def test_sequence_within_and_chronicle_matching():
-    op = Sequence(output="ab", first="a", second="b", within=2.0)
+    op = FollowedBy(output="ab", first="a", second="b", within=2.0)
     out = derived([op], [ev(0, "a"), ev(1, "a"), ev(1.5, "b"), ev(2.5, "b"), ev(4, "a"), ev(6.5, "b")])
     # b@1.5 closes the oldest a@0, b@2.5 closes a@1; a@4 expires before b@6.5
     assert tt(out) == [("ab", 1.5), ("ab", 2.5)]
@@ -194,13 +194,13 @@ def test_sequence_within_and_chronicle_matching():
 
 
 def test_sequence_interrupt_cancels_open_matches():
-    op = Sequence(output="ab", first="a", second="b", interrupt=("x",))
+    op = FollowedBy(output="ab", first="a", second="b", interrupt=("x",))
     assert tt(derived([op], [ev(0, "a"), ev(1, "x"), ev(2, "b"), ev(3, "a"), ev(9, "b")])) == [("ab", 9.0)]
 
 
 def test_sequence_of_sequences_same_type_slides():
-    pair = Sequence(output="two", first="g", second="g", interrupt=("o",))
-    three = Sequence(output="three", first="two", second="g", interrupt=("o",))
+    pair = FollowedBy(output="two", first="g", second="g", interrupt=("o",))
+    three = FollowedBy(output="three", first="two", second="g", interrupt=("o",))
     goals = [ev(t, typ) for t, typ in enumerate("gggogggg")]
     out = derived([pair, three], goals)
     assert [e.time for e in out if e.type == "three"] == [2.0, 6.0, 7.0]
@@ -210,20 +210,20 @@ def test_sequence_of_sequences_same_type_slides():
 
 
 def test_sequence_timespan_from_an_expression_on_the_first_event():
-    op = Sequence(output="stuck", first="w", second="!m", within=Expression("1.0 / v"))
+    op = FollowedBy(output="stuck", first="w", second="!m", within=Expression("1.0 / v"))
     out = derived([op], [ev(0, "w", v=0.5), ev(10, "w", v=2.0), ev(10.4, "m"), ev(20, "w", v=4.0)], until=30)
     assert tt(out) == [("stuck", 2.0), ("stuck", 20.25)]
     assert out[0].params["within"] == 2.0
     with pytest.raises(EventError, match="no parameter 'v'") as exc:
         derived([op], [ev(0, "w")])
     assert exc.value.field == "sequence 'stuck'.within"
-    neg = Sequence(output="stuck", first="w", second="!m", within=Expression("v - 5"))
+    neg = FollowedBy(output="stuck", first="w", second="!m", within=Expression("v - 5"))
     with pytest.raises(EventError, match="gave -4"):
         derived([neg], [ev(0, "w", v=1)])
 
 
 def test_negated_sequence_cancelled_by_the_absent_event_and_interrupt_and_max_pending():
-    op = Sequence(output="s", first="w", second="!m", within=3.0, interrupt=("stop",), max_pending=1)
+    op = FollowedBy(output="s", first="w", second="!m", within=3.0, interrupt=("stop",), max_pending=1)
     stream = [
         ev(0, "w"),
         ev(1, "w"),
@@ -239,22 +239,22 @@ def test_negated_sequence_cancelled_by_the_absent_event_and_interrupt_and_max_pe
     # w@7 opens, stop@8 interrupts; w@12 opens -> fires at 15
     assert tt(out) == [("s", 6.0), ("s", 15.0)]
     assert [s.time for s in out[0].sub_events] == [3.0]
-    unlimited = Sequence(output="s", first="w", second="!m", within=3.0)
+    unlimited = FollowedBy(output="s", first="w", second="!m", within=3.0)
     assert [e.time for e in derived([unlimited], [ev(0, "w"), ev(1, "w")], until=9)] == [3.0, 4.0]
 
 
 def test_sequence_definition_errors():
     with pytest.raises(EventError) as exc:
-        Sequence(output="s", first="a", second="!b")
+        FollowedBy(output="s", first="a", second="!b")
     assert exc.value.field == "sequence 's'.within"
     with pytest.raises(EventError) as exc:
-        Sequence(output="s", first="a", second="b", interrupt=("a",))
+        FollowedBy(output="s", first="a", second="b", interrupt=("a",))
     assert exc.value.field == "sequence 's'.interrupt"
     with pytest.raises(EventError) as exc:
-        Sequence(output="s", first="a", second="b", within="1 +")  # type: ignore[arg-type]
+        FollowedBy(output="s", first="a", second="b", within="1 +")  # type: ignore[arg-type]
     assert exc.value.field == "sequence 's'.within" and "does not parse" in exc.value.problem
     with pytest.raises(EventError) as exc:
-        Sequence(output="a", first="a", second="b")
+        FollowedBy(output="a", first="a", second="b")
     assert exc.value.field == "sequence 'a'.output"
 
 
@@ -288,17 +288,17 @@ def test_count_at_least_fires_on_reaching_n_and_rearms():
 
 # ---------------------------------------------------------------------------- collection
 def test_collection_consumes_the_earliest_and_keeps_the_surplus():
-    op = Collection(output="ready", require={"leg": 2, "seat": 1})  # type: ignore[arg-type]
+    op = Gather(output="ready", require={"leg": 2, "seat": 1})  # type: ignore[arg-type]
     stream = [ev(1, "leg"), ev(2, "leg"), ev(3, "leg"), ev(4, "seat"), ev(5, "seat"), ev(6, "leg")]
     out = derived([op], stream)
     assert tt(out) == [("ready", 4.0), ("ready", 6.0)]
     assert [(s.type, s.time) for s in out[0].sub_events] == [("leg", 1.0), ("leg", 2.0), ("seat", 4.0)]
     assert [(s.type, s.time) for s in out[1].sub_events] == [("leg", 3.0), ("seat", 5.0), ("leg", 6.0)]
-    assert Collection(output="r", require=["leg", "leg", "seat"]).require == (("leg", 2), ("seat", 1))  # type: ignore[arg-type]
+    assert Gather(output="r", require=["leg", "leg", "seat"]).require == (("leg", 2), ("seat", 1))  # type: ignore[arg-type]
 
 
 def test_collection_within_drops_old_occurrences():
-    op = Collection(output="ready", require={"leg": 2}, within=5.0)  # type: ignore[arg-type]
+    op = Gather(output="ready", require={"leg": 2}, within=5.0)  # type: ignore[arg-type]
     assert [e.time for e in derived([op], [ev(0, "leg"), ev(6, "leg"), ev(7, "leg")])] == [7.0]
 
 
@@ -326,8 +326,8 @@ def test_filter_runtime_errors_name_the_expression():
 
 # ---------------------------------------------------------------------------- per robot
 def test_per_robot_keeps_separate_state():
-    shared = Sequence(output="s", first="w", second="!m", within=2.0)
-    per = Sequence(output="s", first="w", second="!m", within=2.0, per_robot=True)
+    shared = FollowedBy(output="s", first="w", second="!m", within=2.0)
+    per = FollowedBy(output="s", first="w", second="!m", within=2.0, per_robot=True)
     stream = [ev(0, "w", "r1"), ev(1, "m", "r2"), ev(5, "w", "r2"), ev(6, "m", "r2")]
     assert tt(derived([shared], stream, until=10)) == []
     out = derived([per], stream, until=10)
@@ -378,14 +378,14 @@ def _rules():
         Negation(output="no.a", event="a", within=1.5),
         And(output="ab", events=("a", "b"), within=1.0),
         Or(output="aorc", events=("a", "c"), once_per_instant=True),
-        Sequence(output="a.then.b", first="a", second="b", within=2.0, interrupt=("c",)),
-        Sequence(output="a.not.b", first="a", second="!b", within=Expression("1 + x"), max_pending=2),
-        Sequence(output="ab.then.c", first="ab", second="c"),
+        FollowedBy(output="a.then.b", first="a", second="b", within=2.0, interrupt=("c",)),
+        FollowedBy(output="a.not.b", first="a", second="!b", within=Expression("1 + x"), max_pending=2),
+        FollowedBy(output="ab.then.c", first="ab", second="c"),
         Count(output="n.ab", events=("a", "b"), within=2.0),
         Count(output="last.c", events=("c", "v.up"), last=2, at_least=2),
-        Collection(output="coll", require={"a": 2, "c": 1}, within=4.0),  # type: ignore[arg-type]
+        Gather(output="coll", require={"a": 2, "c": 1}, within=4.0),  # type: ignore[arg-type]
         Filter(output="f", events=("n.ab",), condition=Expression("count >= 2")),
-        Sequence(output="per", first="a", second="!c", within=1.0, per_robot=True),
+        FollowedBy(output="per", first="a", second="!c", within=1.0, per_robot=True),
         SignOfLife(event="b", period=0.5, factor=2.0, periods={"r1": 1.0}),  # type: ignore[arg-type]
     ]
 
@@ -438,7 +438,7 @@ def test_output_is_invariant_to_how_the_stream_is_split_into_advance_calls(items
 
 
 def test_expired_matches_do_not_accumulate():
-    op = Sequence(output="ab", first="a", second="b", within=1.0)
+    op = FollowedBy(output="ab", first="a", second="b", within=1.0)
     eng = Engine([op])
     eng.run([ev(0.5 * k, "a") for k in range(1000)])
     runtime = eng._subs["a"][0].__self__  # type: ignore[attr-defined]

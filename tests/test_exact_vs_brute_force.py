@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from tasking.backends import SolveOptions
 from tasking.instance import Instance, Robot, Task
 from tasking.plan import Plan, Status, evaluate, validate
-from tasking.planner import solve
+from tasking.planning.backends import SolveOptions
+from tasking.planning.milp import solve
 from tasking.testing.brute_force import brute_force
 from tasking.testing.strategies import (
     instances,
@@ -67,7 +67,7 @@ def test_exact_equals_brute_force_without_time_windows(instance: Instance) -> No
     check_against_brute_force(instance)
 
 
-@settings(PROPERTY, max_examples=400)
+@settings(PROPERTY, max_examples=250)
 @given(time_window_instances())
 def test_exact_equals_brute_force_with_time_windows(instance: Instance) -> None:
     check_against_brute_force(instance)

@@ -34,7 +34,7 @@ from tasking.events.tags import TagRegistry
 from tasking.instance import InstanceError
 from tasking.io import load_instance
 from tasking.jsonfile import MAX_BYTES, MAX_DEPTH, read_json
-from tasking.peers import PeerError
+from tasking.planning.peers import PeerError
 from tasking.sim import SimError, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -396,7 +396,7 @@ def test_events_replay_verb(capsys, stream, which, rules, policies):
 @settings(FUZZ, max_examples=15)
 @given(mutated(POLICIES), mutated(RULES))
 def test_console_verb_refuses_bad_files_before_serving(capsys, policies, rules):
-    from tasking.console.cli import _mission
+    from tasking.cli.console import _mission
 
     with tempfile.TemporaryDirectory() as d:
         p = Path(d)
@@ -405,7 +405,7 @@ def test_console_verb_refuses_bad_files_before_serving(capsys, policies, rules):
         scenario = str(INST / "scenarios" / "robocup2009.json")
         import argparse
 
-        from tasking.cli import _parser
+        from tasking.cli.dispatch import build_parser as _parser
 
         args = _parser().parse_args(
             ["console", scenario, "--policies", f"{d}/p.json", "--rules", f"{d}/r.json"]

@@ -19,11 +19,11 @@ import pytest
 from conftest import strict_json
 
 from tasking import load_instance, solve
-from tasking.backends import available_backends
 from tasking.cli import main
 from tasking.io import save_instance
 from tasking.plan import ModelStats, Plan, Status, evaluate
-from tasking.planner import Planner
+from tasking.planning.backends import available_backends
+from tasking.planning.milp import Planner
 
 ROOT = Path(__file__).resolve().parents[1]
 TWO = str(ROOT / "instances" / "two_robots_explicit.json")
@@ -91,7 +91,7 @@ def test_solve_unknown_backend_is_bad_input(capsys):
 def test_t_veto_is_checked_and_reaches_the_incumbent_queries(capsys):
     for bad in ("0", "-1", "inf"):
         one_line_error(*run(capsys, "solve", TWO, "--supervise", "--t-veto", bad), "--t-veto")
-    from tasking.supervise import build_watch
+    from tasking.cli.incumbent_watch import build_watch
 
     watch, cleanup = build_watch(
         load_instance(TWO),
@@ -148,6 +148,52 @@ def test_solve_at_a_tiny_limit_still_returns_a_valid_plan(capsys):
 def test_mission_at_a_tiny_limit_still_plans_every_step(capsys):
     code, data = run_json(capsys, "mission", ROOMS, "--horizon", "9", "--time-limit", "0.001")
     assert code == 0 and data["status"] == "complete"
+
+
+class _NoPlan:
+    """A registered method's stand-in that ends without a plan, or raises (injected: no timing)."""
+
+    def __init__(self, name: str, capabilities: Any, fail: bool) -> None:
+        self.name, self.capabilities, self.fail = name, capabilities, fail
+
+    def plan(self, instance: Any, request: Any) -> Plan:
+        if self.fail:
+            raise RuntimeError("injected solver crash")
+        robots = {r.id: () for r in instance.robots}
+        return Plan(Status.NO_SOLUTION, robots, horizon=request.horizon or 1, message="injected")
+
+
+def _inject(monkeypatch: pytest.MonkeyPatch, fail: bool) -> list[str]:
+    # every method of the chain (the named one, then the LNS and greedy fallbacks) gets the stand-in
+    import tasking.planning.entry as entry
+
+    real = entry.get_method
+    called: list[str] = []
+
+    def fake(name: str) -> Any:
+        called.append(name)
+        return _NoPlan(name, real(name).capabilities, fail)
+
+    monkeypatch.setattr(entry, "get_method", fake)
+    return called
+
+
+@pytest.mark.parametrize("fail", [False, True], ids=["no_solution", "solver_error"])
+def test_solve_without_any_plan_exits_3(capsys, monkeypatch, fail):
+    called = _inject(monkeypatch, fail)
+    code, data = run_json(capsys, "solve", TWO, "--method", "exact/highs")
+    assert code == 3 and data["status"] == "no_solution"
+    assert not any(data["routes"].values())
+    assert {"exact/highs", "lns", "greedy"} <= set(called)  # the fallbacks were tried too
+    assert ("injected solver crash" in data["message"]) == fail
+
+
+@pytest.mark.parametrize("fail", [False, True], ids=["no_solution", "solver_error"])
+def test_mission_without_any_plan_exits_3(capsys, monkeypatch, fail):
+    _inject(monkeypatch, fail)
+    code, data = run_json(capsys, "mission", TWO, "--horizon", "1")
+    assert code == 3 and data["status"] == "no_solution"
+    assert data["remaining"]
 
 
 def test_mission_with_conflicting_commands_exits_2(capsys, tmp_path):

@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from tasking import Instance, Robot, Task, solve, validate
+from tasking.allocation.modifiers import instant_pipeline
 from tasking.commands import Assign, Command, Forbid, Group, Interrupt, Prefer, Resume
-from tasking.costs import instant_pipeline
 from tasking.plan import Evaluation, Status, evaluate
 
 Routes = dict[str, tuple[str, ...]]

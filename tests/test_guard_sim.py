@@ -17,14 +17,14 @@ import numpy as np
 import pytest
 from conftest import strict_json
 
-from tasking.allocators import Assignment
+from tasking.allocation.allocators import Assignment
 from tasking.arena import TRACKED, WHEELED, parse_arena
-from tasking.backends import SolveOptions
 from tasking.cli import main
 from tasking.commands import Forbid
 from tasking.instance import Instance, Task
 from tasking.plan import Plan
-from tasking.planner import Planner
+from tasking.planning.backends import SolveOptions
+from tasking.planning.milp import Planner
 from tasking.sim import SimConfig, SimRobot, World, run_sim
 
 ROOT = Path(__file__).resolve().parents[1]

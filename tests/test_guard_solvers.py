@@ -16,10 +16,10 @@ import pytest
 from test_guard_commands import brute
 
 from formulations.model import MilpModel, ModelBuilder
-from tasking.backends import SolveOptions, available_backends, get_backend
-from tasking.colgen import colgen_plan
 from tasking.families import generate
 from tasking.plan import Status, validate
+from tasking.planning.backends import SolveOptions, available_backends, get_backend
+from tasking.planning.colgen import colgen_plan
 
 
 def integer_infeasible() -> MilpModel:

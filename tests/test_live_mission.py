@@ -12,10 +12,10 @@ from conftest import strict_json
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tasking.backends import SolveOptions
 from tasking.commands import Assign, CommandError, Forbid
 from tasking.events import Event, EventError, PolicySet, TagPolicy
-from tasking.planner import Planner
+from tasking.planning.backends import SolveOptions
+from tasking.planning.milp import Planner
 from tasking.queries import INCUMBENT_TYPE, Mode, ModePolicy
 from tasking.sim import RobotLost, SimError, load_scenario, run_sim
 from tasking.sim.live import LiveMission, MissionReplay

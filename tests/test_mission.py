@@ -5,9 +5,9 @@ import pytest
 
 from tasking.instance import Instance, Robot, Task
 from tasking.io import load_instance
-from tasking.mission import run_mission
 from tasking.plan import evaluate, validate
-from tasking.planner import Planner
+from tasking.planning.milp import Planner
+from tasking.planning.mission import run_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 RIGHT_ROOM = {str(k) for k in range(1, 10)}
@@ -97,7 +97,7 @@ def test_mip_starts_do_not_change_the_mission(start):
 
 
 def test_greedy_plan_is_valid_and_no_better_than_the_optimum():
-    from tasking.heuristics import greedy_plan
+    from tasking.planning.greedy import greedy_plan
 
     inst = load_instance(ROOT / "instances" / "two_rooms.json")
     for p in (1, 3, 9):
@@ -110,7 +110,7 @@ def test_greedy_plan_is_valid_and_no_better_than_the_optimum():
 def test_missed_soft_deadlines_are_sunk_so_the_rolling_horizon_does_not_stall():
     from dataclasses import replace
 
-    from tasking.mission import sink_missed_deadlines
+    from tasking.planning.mission import sink_missed_deadlines
 
     inst = load_instance(ROOT / "instances" / "robocup2009.json")
     tight = {"14": 20.0, "3": 35.0}  # task 3 cannot be met by anyone once step 1 is over

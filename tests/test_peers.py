@@ -13,12 +13,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from tasking.commands import Assign, Command, ExcludeSequence, Forbid, Group
+from tasking.commands.application import prepare
 from tasking.families import generate
 from tasking.instance import Instance, Robot, Task
 from tasking.io import load_instance
-from tasking.peers import PEERS, PeerError, PeerUnavailableError, peer_available, solve_peer
 from tasking.plan import Status, evaluate, validate
-from tasking.planner import Planner
+from tasking.planning.peers import PEERS, PeerError, PeerUnavailableError, peer_available, solve_peer
 from tasking.testing.brute_force import brute_force, feasible_routes
 from tasking.testing.strategies import instances, time_window_instances
 
@@ -45,7 +45,7 @@ def _line(positions: list[float], robots: list[float], revenue: float = 50.0, ho
 
 def _constrained_optimum(instance: Instance, commands: Sequence[Command], horizon: int) -> float:
     """Brute force over every plan, keeping those that honour the hard commands."""
-    prep = Planner().prepare(instance, commands)
+    prep = prepare(instance, commands)
     inst = prep.instance
     ids = [r.id for r in inst.robots]
     options = [[route for route, _ in feasible_routes(inst, rid, horizon)] for rid in ids]
@@ -68,7 +68,7 @@ def _constrained_optimum(instance: Instance, commands: Sequence[Command], horizo
 
 def test_peer_available_does_not_import_the_packages() -> None:
     code = (
-        "import sys; from tasking.peers import peer_available, PEERS\n"
+        "import sys; from tasking.planning.peers import peer_available, PEERS\n"
         "print([peer_available(p) for p in PEERS]); print('ortools' in sys.modules, 'pyvrp' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
@@ -224,7 +224,7 @@ def test_translated_commands_hold_and_reach_the_constrained_optimum(peer: str) -
     plan = res.plan
     assert plan.status is Status.FEASIBLE and validate(inst, plan) == []
     assert res.untranslated == ()
-    labels = tuple(dict.fromkeys(r.label for r in Planner().prepare(inst, cmds).requirements))
+    labels = tuple(dict.fromkeys(r.label for r in prepare(inst, cmds).requirements))
     assert res.translated == labels and len(labels) == 3
     assert "t1" not in plan.routes["r1"]
     assert plan.routes["r1"][0] == "t4"
@@ -258,7 +258,7 @@ def test_ortools_partial_group_and_deadline() -> None:
     # one robot takes 3 of the 4 grouped tasks (only r2 can, as r1 must rush to t3: 4 <= 4.5)
     cmds = [Group(tasks=("t1", "t2", "t5", "t6"), min_tasks=3), Assign(task="t3", deadline=4.5)]
     res = solve_peer("ortools", inst, 3, cmds, time_limit=0.5)
-    prep = Planner().prepare(inst, cmds)
+    prep = prepare(inst, cmds)
     assert res.plan.status is Status.FEASIBLE, res.plan.message
     assert validate(prep.instance, res.plan) == []
     assert prep.directives.violations(prep.instance, res.plan.routes) == []

@@ -13,13 +13,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from tasking import Assign, Group, load_instance
-from tasking.backends import BACKENDS
 from tasking.cli import main
+from tasking.commands.application import prepare
 from tasking.constraints import METHOD_FORMS, Precede
-from tasking.heuristics import greedy_plan
-from tasking.mission import run_mission
 from tasking.plan import Plan, Status, validate
-from tasking.planner import Planner
 from tasking.planning import (
     METHODS,
     RULES,
@@ -30,8 +27,11 @@ from tasking.planning import (
     get_method,
     solve,
 )
+from tasking.planning.backends import BACKENDS
 from tasking.planning.entry import _finish
+from tasking.planning.greedy import greedy_plan
 from tasking.planning.methods import MilpMethod
+from tasking.planning.mission import run_mission
 from tasking.testing import reference
 from tasking.testing.strategies import instances, property_settings, seeded_instance, time_window_instances
 
@@ -48,7 +48,7 @@ def strict(text: str) -> dict[str, object]:
 
 
 def valid(instance, plan: Plan, commands=()) -> bool:
-    prep = Planner().prepare(instance, list(commands))
+    prep = prepare(instance, list(commands))
     return validate(prep.instance, plan, constraints=prep.directives.all_constraints) == []
 
 
@@ -118,7 +118,7 @@ AUTO_TABLE = [
     (Features(*LARGE), "portfolio", "large"),
     (Features(*LARGE, time_windows=True, hard_kinds=frozenset({"Assign"})), "portfolio", "large"),
     (Features(*LARGE, hard_kinds=frozenset({"Group"})), "exact/highs", "fallback"),
-    (Features(100, 2000), "lns", "large-one-core"),  # PyVRP's dense matrices would not fit in memory
+    (Features(100, 2000), "lns", "large-one-core"),  # the LNS alone planned better there (scale_memory.md)
     (Features(50, 631), "portfolio", "large"),  # 50 x 632 x 631 moves, just inside the limit
     (Features(*LARGE, done=True), "exact/highs", "fallback"),
 ]
@@ -218,7 +218,8 @@ def test_a_named_method_that_cannot_take_the_commands_is_bad_input():
 # ----------------------------------------------------------------------------- exact methods
 
 
-EXACT = [m for m in available_methods() if METHODS[m].capabilities.exact and "cvxpy" not in m]
+# the race (colgen and circuit/CP-SAT in two processes) is checked against brute force in test_planning_race
+EXACT = [m for m in available_methods() if METHODS[m].capabilities.exact and "cvxpy" not in m and m != "race"]
 
 
 @pytest.mark.parametrize("method", [*EXACT, "auto"])

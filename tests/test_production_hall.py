@@ -11,9 +11,9 @@ from brute_force import brute_force
 
 from tasking.instance import Instance
 from tasking.io import instance_to_dict, load_instance
-from tasking.mission import run_mission
 from tasking.plan import Plan, evaluate, validate
-from tasking.planner import Planner, SolveOptions
+from tasking.planning.milp import Planner, SolveOptions
+from tasking.planning.mission import run_mission
 from tasking.scenarios import production_hall as ph
 
 SHIPPED = Path(__file__).resolve().parent.parent / "instances" / "production_hall.json"

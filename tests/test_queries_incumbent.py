@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 
 from tasking.io import load_instance
-from tasking.planner import PlanIncumbent
+from tasking.planning.milp import PlanIncumbent
 from tasking.queries import (
     CONTINUE,
     INCUMBENT_TYPE,
@@ -210,7 +210,7 @@ def test_supervisor_argument_errors(two_rooms):
 
 
 def test_planner_stops_on_the_rule_and_returns_the_chosen_incumbent(two_rooms):
-    from tasking.planner import Planner
+    from tasking.planning.milp import Planner
 
     sup, _, _ = supervisor(rule=stop_when_rooms_separated(two_rooms, all_robots=True))
     plan = Planner().solve(two_rooms, 5, callback=sup)

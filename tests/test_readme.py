@@ -55,10 +55,19 @@ def test_readme_examples_print_what_the_readme_documents(monkeypatch):
             got = "\n".join(printed.get(line, []))
             assert matches(got, documented), f"README line {line} of a block: {got!r} vs {documented!r}"
             checked += 1
-    assert checked >= 10  # the documented outputs at the time of writing; a broken extraction finds none
+    assert checked >= 2  # the landing page's example; the manual's run in tests/test_docs_tutorials.py
 
 
 def test_readme_names_the_ci_test_command():
     readme = (ROOT / "README.md").read_text()
     ci = (ROOT / ".ci" / "run").read_text()
     assert "python -m pytest -q" in readme and "python -m pytest -q" in ci
+
+
+def test_readme_links_into_the_docs_resolve():
+    readme = (ROOT / "README.md").read_text()
+    links = re.findall(r"\]\(([^)#]+)\)", readme)
+    assert sum(link.startswith("docs/") for link in links) >= 10
+    for link in links:
+        if "://" not in link:
+            assert (ROOT / link).exists(), link

@@ -6,12 +6,12 @@ import pytest
 from conftest import strict_json
 
 from tasking.arena import TRACKED, UAV, WHEELED, parse_arena
-from tasking.backends import SolveOptions
 from tasking.cli import main
 from tasking.commands import AddTask, Assign, DeleteTask, Forbid
 from tasking.events.replay import read_stream
 from tasking.instance import Task
-from tasking.planner import Planner
+from tasking.planning.backends import SolveOptions
+from tasking.planning.milp import Planner
 from tasking.sim import (
     CorrectVictimPositions,
     ExploreUnseenRooms,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from tasking.commands import Forbid
-from tasking.planner import Planner
+from tasking.planning.milp import Planner
 from tasking.sim import SimResult, load_scenario, run_sim
 from tasking.sim.supervisors import ScriptedSupervisor, ScriptItem
 

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tasking.allocators import PriorityRoles
-from tasking.command_log import CommandLog
+from tasking.allocation.allocators import PriorityRoles
+from tasking.allocation.modifiers import instant_pipeline, modify_costs
 from tasking.commands import Forbid
-from tasking.costs import instant_pipeline, modify_costs
+from tasking.commands.recency import CommandLog
 from tasking.instance import Robot
 from tasking.io import load_instance
 from tasking.queries.examples import TACTICS

@@ -11,8 +11,8 @@ import pytest
 from conftest import strict_json
 
 from tasking.cli import main
+from tasking.cli.incumbent_watch import parse_rule
 from tasking.io import load_instance
-from tasking.supervise import parse_rule
 
 ROOT = Path(__file__).resolve().parents[1]
 TWO_ROOMS = str(ROOT / "instances" / "two_rooms.json")

@@ -84,9 +84,9 @@ def brute_force(data: ProblemArrays) -> tuple[float, Routes]:
 
 
 def solve_highs(model: MilpModel) -> tuple[np.ndarray, float]:
-    from tasking.backends import SolveOptions
-    from tasking.backends.highs import HighsBackend
     from tasking.plan import Status
+    from tasking.planning.backends import SolveOptions
+    from tasking.planning.backends.highs import HighsBackend
 
     res = HighsBackend().solve(model, SolveOptions(mip_rel_gap=0.0, time_limit=60.0, presolve_stats=False))
     assert res.status is Status.OPTIMAL and res.x is not None

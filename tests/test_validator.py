@@ -10,7 +10,7 @@ import pytest
 
 from tasking.instance import Instance, Robot, Task
 from tasking.plan import Plan, Status, evaluate, validate
-from tasking.planner import solve
+from tasking.planning.milp import solve
 
 INF = math.inf
 

@@ -24,12 +24,12 @@ from pathlib import Path
 from typing import Any
 
 from bench._common import RESULTS, fmt, header, md_table, progress, pyplot, write_csv, write_report
-from tasking.backends import SolveOptions
 from tasking.commands import Assign
 from tasking.instance import Instance
 from tasking.io import load_instance
-from tasking.mission import run_mission
-from tasking.planner import Planner
+from tasking.planning.backends import SolveOptions
+from tasking.planning.milp import Planner
+from tasking.planning.mission import run_mission
 
 ROOT = Path(__file__).resolve().parents[2]
 SUPERVISOR = (Assign(task="13"),)  # 7.4.2: one robot gets task 13 in the first step (5.26)

@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any
 
 from bench._common import RESULTS, fmt, header, md_table, progress, pyplot, write_csv, write_report
-from tasking.backends import SolveOptions
-from tasking.planner import Planner
+from tasking.planning.backends import SolveOptions
+from tasking.planning.milp import Planner
 from tasking.sim import load_scenario, run_sim
 
 ROOT = Path(__file__).resolve().parents[2]

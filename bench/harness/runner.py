@@ -14,6 +14,8 @@ from typing import Any
 
 from bench.harness import solvers
 from bench.harness.specs import Job
+from tasking.commands.application import prepare
+from tasking.errors import MissingExtraError, UnsupportedError
 from tasking.plan import Status, validate
 
 UNAVAILABLE = "unavailable"
@@ -148,18 +150,15 @@ def run_job(job: Job) -> Row:
     t0 = time.perf_counter()
     try:
         out = solvers.solve(job.solver, instance, horizon, commands, job.time_limit, job.seed)
-    except solvers.UnavailableError as exc:
+    except MissingExtraError as exc:  # bench's UnavailableError, a backend, method or peer not installed
         return Row(**fields, **empty, status=UNAVAILABLE, message=_one_line(str(exc)))
     except ImportError as exc:  # a module the solver needs is missing: unavailable here, not a failure
         return Row(**fields, **empty, status=UNAVAILABLE, message=_one_line(f"{type(exc).__name__}: {exc}"))
-    except Exception as exc:  # any solver failure becomes an error row
+    except UnsupportedError as exc:  # a command or constraint the solver cannot model
         wall = time.perf_counter() - t0
-        if type(exc).__name__.endswith("UnavailableError"):  # e.g. tasking.peers.PeerUnavailableError
-            return Row(**fields, **empty, status=UNAVAILABLE, message=_one_line(str(exc)))
-        if type(exc).__name__.startswith("Unsupported"):  # e.g. a command the solver cannot model
-            return Row(
-                **fields, **(empty | {"wall_s": wall}), status=UNSUPPORTED, message=_one_line(str(exc))
-            )
+        return Row(**fields, **(empty | {"wall_s": wall}), status=UNSUPPORTED, message=_one_line(str(exc)))
+    except Exception as exc:  # any other solver failure becomes an error row
+        wall = time.perf_counter() - t0
         return Row(
             **fields,
             **(empty | {"wall_s": wall}),
@@ -192,12 +191,11 @@ def check_plan(instance: Any, horizon: int, commands: list[Any], plan: Any) -> l
     """Everything wrong with ``plan``: validator findings, a horizon above p, broken hard commands.
 
     The plan is checked against the instance the planner plans (soft command
-    factors applied, :meth:`tasking.planner.Planner.prepare`).  Commands the
+    factors applied, :meth:`tasking.planning.milp.Planner.prepare`).  Commands the
     planner refused (listed in ``plan.refused``) are not held against it.
     """
-    from tasking.planner import Planner
 
-    prep = Planner().prepare(instance, commands)
+    prep = prepare(instance, commands)
     problems = list(validate(prep.instance, plan))
     if not plan.status.has_plan:
         return problems

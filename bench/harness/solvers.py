@@ -7,7 +7,7 @@ row; nothing here crashes a sweep.
 
 Route solvers (``lns``, peers, ``custom``) may return a
 :class:`tasking.plan.Plan`, an object with a ``.plan`` attribute (e.g.
-``tasking.peers.PeerResult``) or a mapping robot -> task ids; an optional
+``tasking.planning.peers.PeerResult``) or a mapping robot -> task ids; an optional
 ``time_to_best`` attribute (seconds to the final incumbent) is reported when
 present.
 """
@@ -25,6 +25,7 @@ from typing import Any
 
 from bench.harness.specs import SolverSpec
 from tasking.commands import Command
+from tasking.errors import MissingExtraError
 from tasking.instance import Instance
 from tasking.plan import Plan, plan_from_routes
 
@@ -32,7 +33,7 @@ PEER_PACKAGES = {"ortools": "ortools", "pyvrp": "pyvrp"}
 """The Python package each peer needs."""
 
 
-class UnavailableError(Exception):
+class UnavailableError(MissingExtraError):
     """The solver cannot run here (module, function or package missing)."""
 
 
@@ -74,7 +75,7 @@ def solve(
     kwargs: dict[str, Any] = {"time_limit": time_limit, "seed": seed}
     found: list[float] = []
     t0 = time.perf_counter()
-    if spec.kind == "lns":  # anytime_plan reports each improving plan: time to the last one
+    if spec.kind == "lns":  # lns_plan reports each improving plan: time to the last one
 
         def on_improvement(_plan: Plan) -> bool:
             found.append(time.perf_counter() - t0)
@@ -93,11 +94,19 @@ WARM_MODULES = {
     "cpsat": ("ortools.sat.python.cp_model",),
     "cvxpy-highs": ("cvxpy",),
     "cvxpy-scip": ("cvxpy", "pyscipopt"),
-    "ortools": ("tasking.peers", "ortools.constraint_solver.pywrapcp"),
-    "pyvrp": ("tasking.peers", "pyvrp"),
-    "lns": ("tasking.local_search",),
-    "tasking.portfolio:portfolio_plan": ("tasking.portfolio", "tasking.local_search", "pyvrp"),
-    "tasking.colgen:colgen_plan": ("tasking.colgen", "formulations.routes", "scipy.optimize"),
+    "ortools": ("tasking.planning.peers", "ortools.constraint_solver.pywrapcp"),
+    "pyvrp": ("tasking.planning.peers", "pyvrp"),
+    "lns": ("tasking.planning.lns",),
+    "tasking.planning.portfolio:portfolio_plan": (
+        "tasking.planning.portfolio",
+        "tasking.planning.lns",
+        "pyvrp",
+    ),
+    "tasking.planning.colgen:colgen_plan": (
+        "tasking.planning.colgen",
+        "formulations.routes",
+        "scipy.optimize",
+    ),
 }
 """Modules imported before the clock starts, so a worker's first solve does not pay the import."""
 
@@ -118,8 +127,8 @@ def _planner(
     time_limit: float,
     seed: int,
 ) -> Outcome:
-    from tasking.backends import SolveOptions, available_backends
-    from tasking.planner import PlanIncumbent, Planner
+    from tasking.planning.backends import SolveOptions, available_backends
+    from tasking.planning.milp import PlanIncumbent, Planner
 
     if spec.backend not in available_backends():
         raise UnavailableError(f"backend {spec.backend!r} is not installed")
@@ -136,12 +145,12 @@ def _planner(
 
 def _route_solver(spec: SolverSpec) -> Callable[..., Any]:
     if spec.kind == "lns":
-        module, attr = "tasking.local_search", "anytime_plan"
+        module, attr = "tasking.planning.lns", "lns_plan"
     elif spec.kind == "peer":
         package = PEER_PACKAGES.get(spec.name)
         if package is not None and importlib.util.find_spec(package) is None:
             raise UnavailableError(f"peer {spec.name!r} needs the package {package!r}, not installed")
-        module, attr = "tasking.peers", "solve_peer"
+        module, attr = "tasking.planning.peers", "solve_peer"
     else:
         module, attr = spec.name.rsplit(":", 1)
     try:

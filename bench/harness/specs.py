@@ -231,9 +231,9 @@ class SolverSpec:
     Parameters
     ----------
     kind : {"planner", "lns", "peer", "custom"}
-        ``planner``: :class:`tasking.planner.Planner` with ``formulation`` and
-        ``backend``; ``lns``: :func:`tasking.local_search.anytime_plan`;
-        ``peer``: :func:`tasking.peers.solve_peer` with ``name``; ``custom``:
+        ``planner``: :class:`tasking.planning.milp.Planner` with ``formulation`` and
+        ``backend``; ``lns``: :func:`tasking.planning.lns.lns_plan`;
+        ``peer``: :func:`tasking.planning.peers.solve_peer` with ``name``; ``custom``:
         the function ``name`` = ``"module:function"`` with the signature
         ``f(instance, horizon, commands, *, time_limit, seed)``.
     formulation, backend : str
@@ -282,13 +282,16 @@ def lns() -> SolverSpec:
 
 
 def portfolio() -> SolverSpec:
-    """This library's portfolio: LNS and PyVRP cooperating (:func:`tasking.portfolio.portfolio_plan`)."""
-    return SolverSpec("custom", name="tasking.portfolio:portfolio_plan", label="portfolio")
+    """This library's portfolio: LNS and PyVRP cooperating.
+
+    See :func:`tasking.planning.portfolio.portfolio_plan`.
+    """
+    return SolverSpec("custom", name="tasking.planning.portfolio:portfolio_plan", label="portfolio")
 
 
 def colgen() -> SolverSpec:
-    """This library's route-based exact method (:func:`tasking.colgen.colgen_plan`)."""
-    return SolverSpec("custom", name="tasking.colgen:colgen_plan", label="colgen")
+    """This library's route-based exact method (:func:`tasking.planning.colgen.colgen_plan`)."""
+    return SolverSpec("custom", name="tasking.planning.colgen:colgen_plan", label="colgen")
 
 
 def peer(name: str) -> SolverSpec:

@@ -1,76 +1,22 @@
-"""Solver backends: registry and availability checks that never import a solver."""
+"""Deprecated import path: moved to :mod:`tasking.planning.backends`.
 
-from __future__ import annotations
+This shim stays for one release.
+"""
 
 import importlib
-import importlib.util
-from dataclasses import dataclass
+import warnings
+from typing import Any
 
-from tasking.backends.base import Backend, Capabilities, SolveOptions, SolverResult
+from tasking.planning.backends import *  # noqa: F403
+from tasking.planning.backends import __all__  # noqa: F401
 
-__all__ = [
-    "BACKENDS",
-    "Backend",
-    "BackendUnavailableError",
-    "Capabilities",
-    "SolveOptions",
-    "SolverResult",
-    "available_backends",
-    "get_backend",
-    "is_available",
-]
+warnings.warn(
+    "tasking.backends moved to tasking.planning.backends; import it from there",
+    DeprecationWarning,
+    stacklevel=2,
+)
 
 
-@dataclass(frozen=True)
-class BackendSpec:
-    """Where a backend lives and what it needs."""
-
-    module: str
-    cls: str
-    package: str  # import name of the native package
-    extra: str | None  # pip extra that installs it (None: core dependency)
-
-
-BACKENDS: dict[str, BackendSpec] = {
-    "highs": BackendSpec("tasking.backends.highs", "HighsBackend", "highspy", None),
-    "cpsat": BackendSpec("tasking.backends.cpsat", "CpSatBackend", "ortools", "ortools"),
-    "scip": BackendSpec("tasking.backends.scip", "ScipBackend", "pyscipopt", "scip"),
-    "cvxpy-highs": BackendSpec("tasking.backends.cvxpy_backend", "CvxpyHighsBackend", "cvxpy", "cvxpy"),
-    "cvxpy-scip": BackendSpec("tasking.backends.cvxpy_backend", "CvxpyScipBackend", "cvxpy", "cvxpy"),
-}
-
-
-class BackendUnavailableError(RuntimeError):
-    """The chosen backend's solver package is not installed."""
-
-
-def is_available(name: str) -> bool:
-    """Tell whether backend ``name`` exists and its package is installed, without importing it."""
-    spec = BACKENDS.get(name)
-    return spec is not None and importlib.util.find_spec(spec.package) is not None
-
-
-def available_backends() -> list[str]:
-    """Names of the installed backends."""
-    return [n for n in BACKENDS if is_available(n)]
-
-
-def get_backend(name: str) -> Backend:
-    """Instantiate backend ``name``.
-
-    Raises
-    ------
-    ValueError
-        Unknown name.
-    BackendUnavailableError
-        The solver package is missing; the message names the extra to install.
-    """
-    spec = BACKENDS.get(name)
-    if spec is None:
-        raise ValueError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
-    if not is_available(name):
-        how = f"pip install 'tasking[{spec.extra}]'" if spec.extra else f"pip install {spec.package}"
-        raise BackendUnavailableError(f"backend {name!r} needs the package {spec.package!r}: {how}")
-    module = importlib.import_module(spec.module)
-    backend: Backend = getattr(module, spec.cls)()
-    return backend
+def __getattr__(name: str) -> Any:
+    # names outside ``__all__`` (constants, helpers) still resolve through the old path
+    return getattr(importlib.import_module("tasking.planning.backends"), name)

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from tasking.commands import CommandError
 from tasking.console.driver import Driver
+from tasking.errors import MissingExtraError
 from tasking.events.errors import EventError
 from tasking.events.event import event_from_dict
 from tasking.queries.errors import QueryClosedError, QueryError
@@ -47,7 +48,7 @@ _PLACEHOLDER = (
 )
 
 
-class ConsoleUnavailableError(ImportError):
+class ConsoleUnavailableError(MissingExtraError, ImportError):
     """FastAPI/uvicorn are missing: ``pip install 'tasking[console]'``."""
 
 

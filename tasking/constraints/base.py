@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
 from tasking.commands import Command, CommandError
+from tasking.errors import UnsupportedError
 
 if TYPE_CHECKING:
     from formulations.requirements import Requirement
@@ -71,7 +72,7 @@ column generation.
 """
 
 
-class UnsupportedConstraintError(ValueError):
+class UnsupportedConstraintError(UnsupportedError):
     """A method cannot enforce a constraint; the message names it and the methods that can.
 
     Attributes
@@ -95,7 +96,7 @@ class ConstraintLike(Protocol):
     """What planners, the validator and the brute force read from any resolved constraint.
 
     Implemented by :class:`Constraint` and by the thesis's commands after
-    recency is resolved (:meth:`tasking.command_log.Directives.all_constraints`).
+    recency is resolved (:meth:`tasking.commands.recency.Directives.all_constraints`).
     """
 
     label: str
@@ -219,7 +220,7 @@ class Constraint(Command):
 
         ``inf`` makes a pair impossible (hard), a finite value is the soft
         penalty of taking the pair; ``None`` (default): no cost form (the
-        allocation is still checked by :func:`tasking.costs.violations`).
+        allocation is still checked by :func:`tasking.allocation.modifiers.violations`).
         """
         return None
 

@@ -21,7 +21,7 @@ planning ``after`` without ``before`` is softened.  Route limits are
 measured on the instance as planned (soft cost factors included, as
 ``Plan.travel_cost`` is).
 
-One task per robot (:func:`tasking.costs.instant_pipeline`): different
+One task per robot (:func:`tasking.allocation.modifiers.instant_pipeline`): different
 robots always hold; same robot lets at most one task of the set be
 assigned; a route limit makes the pairs whose cost (or completion) exceeds
 it impossible; a precedence makes ``after`` impossible while ``before`` is

@@ -72,6 +72,7 @@ from typing import Any
 
 import numpy as np
 
+from tasking.errors import MissingExtraError
 from tasking.events.errors import EventError
 from tasking.events.event import Criticality, Event, check_event_type
 from tasking.events.expr import Expression
@@ -105,7 +106,7 @@ _RULE_FIELDS = {
 _TOP_FIELDS = {"description", "robot", "time", "topics"}
 
 
-class BagUnavailableError(ImportError):
+class BagUnavailableError(MissingExtraError, ImportError):
     """The ``ros`` extra (rosbags) is not installed."""
 
 

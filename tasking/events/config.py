@@ -29,16 +29,16 @@ from typing import Any
 
 from tasking.events.errors import EventError, dumps
 from tasking.events.operators import Change, Filter, OperatorSpec, Or
-from tasking.events.sequence import Negation, Sequence
+from tasking.events.sequence import FollowedBy, Negation
 from tasking.events.tags import TagConfig
 from tasking.events.watchdog import SignOfLife
-from tasking.events.windows import And, Collection, Count
+from tasking.events.windows import And, Count, Gather
 from tasking.jsonfile import read_json
 
 __all__ = ["OPERATORS", "Rules", "load_rules", "operator_from_dict", "save_rules"]
 
 OPERATORS: dict[str, type[OperatorSpec]] = {
-    cls.kind: cls for cls in (Change, Negation, And, Or, Sequence, Count, Collection, Filter, SignOfLife)
+    cls.kind: cls for cls in (Change, Negation, And, Or, FollowedBy, Count, Gather, Filter, SignOfLife)
 }
 """Operator kind (the ``op`` field) -> definition class."""
 

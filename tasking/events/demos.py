@@ -36,11 +36,11 @@ from tasking.events.event import Criticality, Event, Image, MapExcerpt
 from tasking.events.expr import Expression
 from tasking.events.operators import Change, Filter, OperatorSpec, Or
 from tasking.events.policies import ConflictMode, Policy, PolicySet, TagPolicy
+from tasking.events.sequence import FollowedBy as Seq
 from tasking.events.sequence import Negation
-from tasking.events.sequence import Sequence as Seq
 from tasking.events.tags import TagConfig
 from tasking.events.watchdog import SignOfLife
-from tasking.events.windows import And, Collection, Count
+from tasking.events.windows import And, Count, Gather
 
 __all__ = [
     "LADDER_CONTACTS",
@@ -224,7 +224,7 @@ def production_rules() -> Rules:
     """``machine.b.ready``: the collection {leg, leg, leg, leg, seat} at machine b."""
     return Rules.of(
         [
-            Collection(
+            Gather(
                 output="machine.b.ready",
                 require=(("material.leg", 4), ("material.seat", 1)),
                 text="machine b can produce a chair",

@@ -6,10 +6,12 @@ import json
 import math
 from typing import Any
 
+from tasking.errors import InputError
+
 __all__ = ["EventError"]
 
 
-class EventError(ValueError):
+class EventError(InputError):
     """Invalid event data, operator definition, policy or file.
 
     Parameters

@@ -576,7 +576,7 @@ def event_from_dict(obj: Any, where: str = "") -> Event:
 
 
 MAX_TIME = 1e12
-"""Largest event time magnitude in seconds (epoch seconds fit; the README's numeric ranges)."""
+"""Largest event time magnitude in seconds (epoch seconds fit; ``docs/formats/limits.md``)."""
 
 
 def event_to_json(ev: Event) -> str:

@@ -1,4 +1,4 @@
-"""Operator definitions: the common base and the stateless operators.
+"""Operator definitions: the common base, the variable change and the stateless operators.
 
 Every operator is declared by an immutable *definition* (a frozen
 dataclass, a "spec") that can be written in code or loaded from a rules
@@ -9,8 +9,9 @@ event of every operator has the definition's ``output`` type,
 that completed it (the deadline for timeouts), and its constituents as
 ``sub_events``.
 
-This module holds the base class and :class:`Change` (variable change),
-:class:`Or` and :class:`Filter`; the windowed operators are in
+This module holds the base class, :class:`Change` (variable change; it
+keeps the last value of each variable, per robot or shared) and the
+stateless :class:`Or` and :class:`Filter`; the windowed operators are in
 :mod:`tasking.events.windows`, the sequences and negation in
 :mod:`tasking.events.sequence`, the sign-of-life watchdog in
 :mod:`tasking.events.watchdog`.

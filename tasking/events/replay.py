@@ -121,6 +121,15 @@ def replay(
     until : float, optional
         End of the stream; the last event's time by default. Timeouts due by
         then (inclusive) fire.
+
+    Examples
+    --------
+    >>> from tasking.events import load_policies, load_rules, read_stream
+    >>> res = replay(read_stream("instances/events/soccer_referee.jsonl"),
+    ...              load_rules("instances/events/soccer_rules.json"),
+    ...              load_policies("instances/events/soccer_policies.json"))
+    >>> res.summary.events, res.summary.sent
+    (160, 33)
     """
     evs = list(events)
     rules = rules if rules is not None else Rules()

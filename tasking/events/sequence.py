@@ -1,11 +1,11 @@
-"""Sequence and negation (thesis 4.1.3): the operators with timeouts.
+"""Sequence (:class:`FollowedBy`) and negation (thesis 4.1.3): the operators with timeouts.
 
-``Sequence(first=E1, second=E2, within=T)`` raises when E2 occurs at most T
+``FollowedBy(first=E1, second=E2, within=T)`` raises when E2 occurs at most T
 after E1; ``second="!E2"`` raises when E2 does *not* occur within T after E1
 (the "sequence E1, ¬E2" of the stuck and kick examples), at the deadline.
 ``interrupt`` events cancel every open sequence. Longer sequences are
-sequences of sequences: ``Sequence(first="run2", second="goal")`` with
-``run2 = Sequence(first="goal", second="goal")``.
+sequences of sequences: ``FollowedBy(first="run2", second="goal")`` with
+``run2 = FollowedBy(first="goal", second="goal")``.
 
 Matching is "chronicle": each ``first`` occurrence opens a match (unless
 ``max_pending`` are already open, then it is ignored); a ``second`` closes
@@ -19,8 +19,9 @@ completes three in a row.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from tasking.events.errors import (
     EventError,
@@ -37,14 +38,16 @@ from tasking.events.operators import OperatorSpec, Runtime, event_types, express
 if TYPE_CHECKING:
     from tasking.events.engine import Host
 
-__all__ = ["Negation", "Sequence"]
+__all__ = ["FollowedBy", "Negation"]
 
 _PRUNE_AT = 32  # open matches beyond which expired ones are dropped when a new one opens
 
 
 @dataclass(frozen=True, kw_only=True)
-class Sequence(OperatorSpec):
-    """Sequence: ``first`` then ``second`` within a timespan, unless ``interrupt`` comes between.
+class FollowedBy(OperatorSpec):
+    """The sequence operator (kind ``sequence``): ``first`` then ``second`` within a timespan.
+
+    An ``interrupt`` event between them cancels the match.
 
     Parameters
     ----------
@@ -123,7 +126,7 @@ class Sequence(OperatorSpec):
 class _SequenceRuntime(Runtime):
     __slots__ = ("_const", "_expr", "_max", "_pending")
 
-    def __init__(self, spec: Sequence, engine: Host) -> None:
+    def __init__(self, spec: FollowedBy, engine: Host) -> None:
         super().__init__(spec, engine)
         w = spec.within
         self._expr = w if isinstance(w, Expression) else None
@@ -181,7 +184,7 @@ class _Window:
 class _AbsenceRuntime(_SequenceRuntime):
     __slots__ = ("_open",)
 
-    def __init__(self, spec: Sequence, engine: Host) -> None:
+    def __init__(self, spec: FollowedBy, engine: Host) -> None:
         super().__init__(spec, engine)
         self._open: list[_Window] = []
 
@@ -189,7 +192,7 @@ class _AbsenceRuntime(_SequenceRuntime):
         if self._max is not None and len(self._open) >= self._max:
             return
         w = self._timespan(ev)
-        assert w is not None  # checked by Sequence: a negated second needs a timespan
+        assert w is not None  # checked by FollowedBy: a negated second needs a timespan
         win = _Window(ev, w)
         self._open.append(win)
         self._engine.schedule(ev.time + w, lambda deadline: self._timeout(win, deadline))
@@ -276,3 +279,15 @@ class _NegationRuntime(Runtime):
         self.raise_event(deadline, robot, None, (), {"within": self._within, "since": since})
         if self._repeat:
             self._engine.schedule(deadline + self._within, lambda d: self._timeout(gen, d))
+
+
+def __getattr__(name: str) -> Any:
+    """``Sequence``: the deprecated name of :class:`FollowedBy` (it shadowed ``collections.abc.Sequence``)."""
+    if name == "Sequence":
+        warnings.warn(
+            f"{__name__}.Sequence is deprecated: use FollowedBy (the name shadows collections.abc.Sequence)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return FollowedBy
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

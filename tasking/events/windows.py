@@ -5,6 +5,7 @@ Time windows are closed: an event at ``t - within`` still counts at ``t``.
 
 from __future__ import annotations
 
+import warnings
 from collections import deque
 from collections.abc import Mapping
 from collections.abc import Sequence as Seq
@@ -18,7 +19,7 @@ from tasking.events.operators import OperatorSpec, Runtime, _jsonable, event_typ
 if TYPE_CHECKING:
     from tasking.events.engine import Host
 
-__all__ = ["And", "Collection", "Count"]
+__all__ = ["And", "Count", "Gather"]
 
 
 def _by_time(events: list[Event]) -> tuple[Event, ...]:
@@ -203,8 +204,10 @@ class _CountRuntime(Runtime):
 
 # --------------------------------------------------------------------------- collection
 @dataclass(frozen=True, kw_only=True)
-class Collection(OperatorSpec):
-    """Collection: a multiset of events, e.g. ``{E3, E3, E3, E3, E4}`` (4 legs and a seat).
+class Gather(OperatorSpec):
+    """The collection operator (kind ``collection``): a multiset of events, e.g. four legs and a seat.
+
+    That is ``{E3, E3, E3, E3, E4}``.
 
     ``require`` gives the number of occurrences of each type (an object
     ``{type: n}`` or a list in which a type may repeat). When all are there
@@ -264,7 +267,7 @@ class Collection(OperatorSpec):
 class _CollectionRuntime(Runtime):
     __slots__ = ("_bufs", "_need", "_within")
 
-    def __init__(self, spec: Collection, engine: Host) -> None:
+    def __init__(self, spec: Gather, engine: Host) -> None:
         super().__init__(spec, engine)
         self._need = spec.require
         self._bufs: dict[str, deque[Event]] = {t: deque() for t, _ in spec.require}
@@ -287,3 +290,15 @@ class _CollectionRuntime(Runtime):
             buf = bufs[typ]
             parts.extend(buf.popleft() for _ in range(n))
         self.raise_event(t, ev.robot, ev.location, _by_time(parts), {"count": len(parts)})
+
+
+def __getattr__(name: str) -> Any:
+    """``Collection``: the deprecated name of :class:`Gather` (it shadowed ``collections.abc.Collection``)."""
+    if name == "Collection":
+        warnings.warn(
+            f"{__name__}.Collection is deprecated: use Gather (the name shadows collections.abc.Collection)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return Gather
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

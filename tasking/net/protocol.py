@@ -38,6 +38,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from tasking.errors import InputError
+
 __all__ = [
     "ROBOT_KINDS",
     "SUPERVISOR_KINDS",
@@ -58,7 +60,7 @@ SUPERVISOR_KINDS = frozenset({"ack", "plan", "policies", "answers"})
 """Kinds the supervisor publishes to one robot (besides ``clock`` to all)."""
 
 
-class NetError(ValueError):
+class NetError(InputError):
     """A bad message or setting; ``field`` names what is wrong."""
 
     def __init__(self, field: str, message: str) -> None:

@@ -38,9 +38,16 @@ EXACT_MAX_TASKS = COLGEN_MAX_TASKS
 """Up to this many tasks ``auto`` plans with an exact method; above it with the LNS or the portfolio."""
 
 PORTFOLIO_MAX_MOVES = 20_000_000
-"""Above this many robot moves ``n (m + 1) m`` the portfolio is not chosen: its peer (PyVRP) still takes
-dense per-robot integer matrices, several arrays of that size (100 x 2000 would need over 13 GB),
-while the LNS reads the shared per-type costs."""
+"""Above this many robot moves ``n (m + 1) m`` the portfolio is not chosen: the LNS alone plans better.
+
+Memory no longer binds: the peers read the shared form (one PyVRP profile per robot class), and
+the portfolio planned 100 robots of 2 classes x 2000 tasks (4e8 moves) with a process-tree peak
+RSS of 0.96-1.13 GB.  But there, with --time-limit 40, the LNS alone was better than 3 of 4
+portfolio runs (seed 0: -29104.5 vs -29074.5 and -29196.0; seed 1: -28581.3 vs -28517.7 twice)
+and the portfolio ran 61-70 s against the LNS's 46-48 s (its peer rebuilds a 2000-task model
+every epoch), over the 60 s target
+(``bench/results/scale_memory.md``).  Sizes between 20 x 200 (portfolio best) and 100 x 2000 are
+not measured, so the limit stays."""
 
 
 @dataclass(frozen=True)
@@ -160,7 +167,7 @@ RULES: tuple[Rule, ...] = (
         "large-one-core",
         lambda f: _can("lns", f),
         "lns",
-        "large, PyVRP not installed or the instance too large for its dense matrices: the LNS",
+        "large, PyVRP not installed or above the size where the portfolio beat the LNS: the LNS",
     ),
     Rule(
         "fallback",
@@ -169,7 +176,7 @@ RULES: tuple[Rule, ...] = (
         "the commands need the exact MILP (e.g. a hard group at scale); greedy start, heuristic fallback",
     ),
 )
-"""The ``auto`` table, tried in order (README "Choosing a method")."""
+"""The ``auto`` table, tried in order (``docs/concepts/auto.md``)."""
 
 
 _REQ_KINDS = {
@@ -182,7 +189,7 @@ _REQ_KINDS = {
 
 
 def features(prep: Any, done: Sequence[str] = (), policy: str = "reject") -> Features:
-    """The :class:`Features` of a prepared problem (:meth:`tasking.planner.Planner.prepare`)."""
+    """The :class:`Features` of a prepared problem (:func:`tasking.commands.application.prepare`)."""
     import numpy as np
 
     inst = prep.instance

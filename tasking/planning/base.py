@@ -15,11 +15,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 if TYPE_CHECKING:
-    from tasking.command_log import CommandLog
     from tasking.commands import Command
+    from tasking.commands.recency import CommandLog
     from tasking.instance import Instance
     from tasking.plan import Plan
-    from tasking.planner import PlanCallback, Policy
+    from tasking.planning.milp import PlanCallback, Policy
 
 __all__ = ["HARD_COMMANDS", "Method", "MethodCapabilities", "PlannerLike", "Request"]
 
@@ -51,7 +51,7 @@ class MethodCapabilities:
     threads : int
         Cores it keeps busy (MILP backends: the ``threads`` option, 1 by default).
     callbacks : bool
-        It reports incumbents to a :data:`tasking.planner.PlanCallback`.
+        It reports incumbents to a :data:`tasking.planning.milp.PlanCallback`.
     mip_start : bool
         It takes starting routes (``start=``).
     policies : tuple of str
@@ -110,7 +110,7 @@ class Request:
     mip_rel_gap : float
         Relative gap at which an exact method stops.
     on_infeasible : {"reject", "explain", "slack"}
-        The conflicting-commands policy (:mod:`tasking.planner`).
+        The conflicting-commands policy (:mod:`tasking.planning.milp`).
     start : mapping robot id -> task ids, optional
         Starting routes (methods with ``mip_start``).
     callback : PlanCallback, optional
@@ -163,7 +163,7 @@ class PlannerLike(Protocol):
     """What the rolling horizon, the simulator and the console plan with.
 
     :class:`tasking.planning.MethodPlanner` (any registered method, or
-    ``auto``) and :class:`tasking.planner.Planner` both fit.
+    ``auto``) and :class:`tasking.planning.milp.Planner` both fit.
     """
 
     @property

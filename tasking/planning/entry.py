@@ -28,18 +28,20 @@ from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
+from tasking.commands.application import Prepared, as_log, prepare
+from tasking.errors import UnsupportedError
 from tasking.planning.auto import Features, _can, choose, features
 from tasking.planning.base import Request
 from tasking.planning.methods import MilpMethod
 from tasking.planning.registry import METHODS, get_method, is_available, method_name
 
 if TYPE_CHECKING:
-    from tasking.backends import SolveOptions
-    from tasking.command_log import CommandLog
     from tasking.commands import Command
+    from tasking.commands.recency import CommandLog
     from tasking.instance import Instance
     from tasking.plan import Plan
-    from tasking.planner import PlanCallback, Policy, Prepared
+    from tasking.planning.backends import SolveOptions
+    from tasking.planning.milp import PlanCallback, Policy
 
 __all__ = ["FALLBACKS", "WARM_MIN_TASKS", "WARM_SHARE", "MethodPlanner", "solve"]
 
@@ -62,18 +64,10 @@ _FALLBACK_SHARE = 0.1  # of the time limit given to the fallback LNS (at least 0
 def _input_errors() -> tuple[type[Exception], ...]:
     from tasking.commands import CommandError
     from tasking.constraints import UnsupportedConstraintError
-    from tasking.local_search import UnsupportedCommandError
-    from tasking.peers.base import PeerError
+    from tasking.planning.lns import UnsupportedCommandError
+    from tasking.planning.peers.base import PeerError
 
     return (CommandError, UnsupportedConstraintError, UnsupportedCommandError, PeerError)
-
-
-def _as_log(commands: CommandLog | Sequence[Command] | None) -> CommandLog:
-    from tasking.command_log import CommandLog
-
-    if commands is None:
-        return CommandLog()
-    return commands if isinstance(commands, CommandLog) else CommandLog(tuple(commands))
 
 
 def _problems(prep: Prepared, plan: Plan) -> list[str]:
@@ -92,7 +86,7 @@ def _problems(prep: Prepared, plan: Plan) -> list[str]:
 def _check_named(name: str, feats: Features) -> None:
     caps = METHODS[name].capabilities
     if caps.max_tasks is not None and feats.m > caps.max_tasks:
-        raise ValueError(f"method {name!r} handles at most {caps.max_tasks} tasks, got {feats.m}")
+        raise UnsupportedError(f"method {name!r} handles at most {caps.max_tasks} tasks, got {feats.m}")
 
 
 def solve(
@@ -134,7 +128,7 @@ def solve(
     seed, threads, gap : optional
         Random seed (0), solver threads (1), relative MIP gap (1e-6).
     on_infeasible : {"reject", "explain", "slack"}
-        When hard commands conflict (:mod:`tasking.planner`).
+        When hard commands conflict (:mod:`tasking.planning.milp`).
     done : collection of str
         Tasks already completed (commands about them lapse).
     start : mapping robot id -> task ids, optional
@@ -163,6 +157,13 @@ def solve(
     ValueError
         An unknown method, a method that cannot take the commands, the size
         or the options (the message names it), or bad commands.
+
+    Examples
+    --------
+    >>> from tasking import load_instance
+    >>> plan = solve(load_instance("instances/time_windows.json"), 2, method="exact/highs")
+    >>> plan.status.value, plan.objective, dict(plan.routes)
+    ('optimal', -67.0, {'r1': ('w2', 'w1'), 'r2': ('w3', 'w4')})
     """
     legacy = formulation is not None or backend is not None
     if legacy:
@@ -172,7 +173,7 @@ def solve(
     opt_limit = options.time_limit if options is not None else None
     request = Request(
         horizon=horizon,
-        commands=_as_log(commands),
+        commands=as_log(commands),
         done=tuple(done),
         time_limit=time_limit if time_limit is not None else opt_limit,
         seed=seed if seed is not None else (options.seed if options is not None else 0),
@@ -188,11 +189,11 @@ def solve(
 
 
 def _run(instance: Instance, request: Request, method: str, presolve_stats: bool = False) -> Plan:
-    from tasking.planner import POLICIES, Planner
+    from tasking.planning.milp import POLICIES
 
     if request.on_infeasible not in POLICIES:
         raise ValueError(f"on_infeasible must be one of {', '.join(POLICIES)}, got {request.on_infeasible!r}")
-    prep = Planner().prepare(instance, request.commands, request.done)
+    prep = prepare(instance, request.commands, request.done)
     feats = features(prep, request.done, request.on_infeasible)
     if method == "auto":
         choice = choose(feats)
@@ -340,7 +341,7 @@ class MethodPlanner:
     ----------
     method : str
         ``"auto"`` or a registered method name (default ``exact/highs``, as
-        :class:`tasking.planner.Planner`).
+        :class:`tasking.planning.milp.Planner`).
     time_limit : float, optional
         Seconds per plan.
     seed, threads : int
@@ -396,10 +397,8 @@ class MethodPlanner:
         commands: CommandLog | Sequence[Command] | None = None,
         done: Collection[str] = (),
     ) -> Prepared:
-        """Apply the commands as every method does (:meth:`tasking.planner.Planner.prepare`)."""
-        from tasking.planner import Planner
-
-        return Planner().prepare(instance, commands, done)
+        """Apply the commands as every method does (:func:`tasking.commands.application.prepare`)."""
+        return prepare(instance, commands, done)
 
     def solve(
         self,

@@ -1,8 +1,8 @@
 """Thin adapters: each existing planning function behind :class:`~tasking.planning.base.Method`.
 
-The functions stay where they are (:mod:`tasking.planner`, :mod:`tasking.colgen`,
-:mod:`tasking.local_search`, :mod:`tasking.portfolio`, :mod:`tasking.heuristics`,
-:mod:`tasking.peers`); an adapter only maps a :class:`Request` onto their
+The functions stay where they are (:mod:`tasking.planning.milp`, :mod:`tasking.planning.colgen`,
+:mod:`tasking.planning.lns`, :mod:`tasking.planning.portfolio`, :mod:`tasking.planning.greedy`,
+:mod:`tasking.planning.peers`); an adapter only maps a :class:`Request` onto their
 arguments.  Their modules are imported inside ``plan``, so building the
 registry imports no solver.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
+from tasking.commands.application import prepare
 from tasking.planning.base import MethodCapabilities, Request
 
 if TYPE_CHECKING:
@@ -38,7 +39,7 @@ def _limit(request: Request) -> float:
 
 @dataclass(frozen=True)
 class MilpMethod:
-    """A formulation on a backend, through :class:`tasking.planner.Planner`.
+    """A formulation on a backend, through :class:`tasking.planning.milp.Planner`.
 
     With a time limit and no start of the caller's, a backend that takes MIP
     starts (other than CP-SAT, which hints itself with a route local search)
@@ -54,8 +55,8 @@ class MilpMethod:
 
     def plan(self, instance: Instance, request: Request) -> Plan:
         """Plan ``instance`` as ``request`` asks."""
-        from tasking.backends import SolveOptions
-        from tasking.planner import Planner
+        from tasking.planning.backends import SolveOptions
+        from tasking.planning.milp import Planner
 
         options = SolveOptions(
             time_limit=request.time_limit,
@@ -74,11 +75,11 @@ class MilpMethod:
 
 
 def _greedy_start(planner: object, instance: Instance, request: Request) -> dict[str, tuple[str, ...]] | None:
-    from tasking.heuristics import greedy_plan
-    from tasking.planner import Planner
+    from tasking.planning.greedy import greedy_plan
+    from tasking.planning.milp import Planner
 
     assert isinstance(planner, Planner)
-    prep = planner.prepare(instance, request.commands, request.done)
+    prep = prepare(instance, request.commands, request.done)
     routes = greedy_plan(prep.instance, request.horizon)
     if not any(routes.values()) or prep.directives.violations(prep.instance, routes):
         return None
@@ -87,14 +88,14 @@ def _greedy_start(planner: object, instance: Instance, request: Request) -> dict
 
 @dataclass(frozen=True)
 class ColgenMethod:
-    """Column generation over routes (:func:`tasking.colgen.colgen_plan`)."""
+    """Column generation over routes (:func:`tasking.planning.colgen.colgen_plan`)."""
 
     name: str
     capabilities: MethodCapabilities
 
     def plan(self, instance: Instance, request: Request) -> Plan:
         """Plan ``instance`` as ``request`` asks."""
-        from tasking.colgen import colgen_plan
+        from tasking.planning.colgen import colgen_plan
 
         return colgen_plan(
             instance,
@@ -108,16 +109,16 @@ class ColgenMethod:
 
 @dataclass(frozen=True)
 class LnsMethod:
-    """The ruin-and-recreate LNS (:func:`tasking.local_search.anytime_plan`), one core."""
+    """The ruin-and-recreate LNS (:func:`tasking.planning.lns.lns_plan`), one core."""
 
     name: str
     capabilities: MethodCapabilities
 
     def plan(self, instance: Instance, request: Request) -> Plan:
         """Plan ``instance`` as ``request`` asks."""
-        from tasking.local_search import anytime_plan
+        from tasking.planning.lns import lns_plan
 
-        return anytime_plan(
+        return lns_plan(
             instance,
             request.horizon,
             request.commands,
@@ -129,14 +130,14 @@ class LnsMethod:
 
 @dataclass(frozen=True)
 class PortfolioMethod:
-    """The LNS and PyVRP restarted from their best (:func:`tasking.portfolio.portfolio_plan`)."""
+    """The LNS and PyVRP restarted from their best (:func:`tasking.planning.portfolio.portfolio_plan`)."""
 
     name: str
     capabilities: MethodCapabilities
 
     def plan(self, instance: Instance, request: Request) -> Plan:
         """Plan ``instance`` as ``request`` asks."""
-        from tasking.portfolio import portfolio_plan
+        from tasking.planning.portfolio import portfolio_plan
 
         return portfolio_plan(
             instance,
@@ -150,7 +151,7 @@ class PortfolioMethod:
 
 @dataclass(frozen=True)
 class GreedyMethod:
-    """Best marginal append (:func:`tasking.heuristics.greedy_plan`) on the instance the commands shape.
+    """Best marginal append (:func:`tasking.planning.greedy.greedy_plan`) on the instance the commands shape.
 
     Greedy enforces no hard command itself: a plan that breaks one is
     returned as ``no_solution`` with the broken commands in ``message``.
@@ -163,12 +164,11 @@ class GreedyMethod:
         """Plan ``instance`` as ``request`` asks."""
         import time
 
-        from tasking.heuristics import greedy_plan
         from tasking.plan import Plan, Status, plan_from_routes
-        from tasking.planner import Planner
+        from tasking.planning.greedy import greedy_plan
 
         t0 = time.perf_counter()
-        prep = Planner().prepare(instance, request.commands, request.done)
+        prep = prepare(instance, request.commands, request.done)
         inst = prep.instance
         p = inst.horizon if request.horizon is None else request.horizon
         routes = greedy_plan(inst, p)
@@ -197,14 +197,17 @@ class GreedyMethod:
 
 @dataclass(frozen=True)
 class PeerMethod:
-    """A peer solver (:func:`tasking.peers.solve_peer`); untranslated commands are named in ``message``."""
+    """A peer solver (:func:`tasking.planning.peers.solve_peer`).
+
+    Untranslated commands are named in ``message``.
+    """
 
     name: str
     capabilities: MethodCapabilities
 
     def plan(self, instance: Instance, request: Request) -> Plan:
         """Plan ``instance`` as ``request`` asks."""
-        from tasking.peers import solve_peer
+        from tasking.planning.peers import solve_peer
 
         res = solve_peer(
             self.name,

@@ -1,4 +1,4 @@
-"""The registry of planning methods, like the backends' (:mod:`tasking.backends`).
+"""The registry of planning methods, like the backends' (:mod:`tasking.planning.backends`).
 
 Each method is a name, an adapter class of :mod:`tasking.planning.methods`
 and its :class:`MethodCapabilities`; availability is checked with
@@ -11,6 +11,7 @@ import importlib.util
 from dataclasses import dataclass
 from typing import Any
 
+from tasking.errors import MissingExtraError
 from tasking.planning.base import HARD_COMMANDS, Method, MethodCapabilities
 from tasking.planning.methods import (
     ColgenMethod,
@@ -20,6 +21,7 @@ from tasking.planning.methods import (
     PeerMethod,
     PortfolioMethod,
 )
+from tasking.planning.race import RaceMethod
 
 __all__ = [
     "METHODS",
@@ -150,6 +152,21 @@ METHODS: dict[str, MethodSpec] = {
         MethodCapabilities(exact=False),
         summary="best marginal append; instant; a plan breaking a hard command is refused",
     ),
+    "race": MethodSpec(
+        RaceMethod,
+        MethodCapabilities(
+            exact=True,
+            constraint_form="colgen",  # what both racers enforce: colgen's forms are the narrower
+            hard_commands=_NO_GROUP,
+            max_tasks=COLGEN_MAX_TASKS,
+            threads=2,
+            mip_start=True,
+            extra="ortools",
+            packages=("scipy", "ortools"),
+        ),
+        (("colgen", "circuit/cpsat"),),
+        "colgen and circuit/CP-SAT in two processes: the first proof wins, else the best plan and bound",
+    ),
     "ortools": MethodSpec(
         PeerMethod,
         MethodCapabilities(
@@ -171,7 +188,7 @@ TAKES_DONE = frozenset(name for name, spec in METHODS.items() if spec.factory in
 """Methods that let commands about already-done tasks lapse (``done=``, the rolling horizon's need)."""
 
 
-class MethodUnavailableError(RuntimeError):
+class MethodUnavailableError(MissingExtraError, RuntimeError):
     """The method's native package is not installed."""
 
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from tasking.errors import InputError
+
 __all__ = ["QueryClosedError", "QueryError", "QueryPendingError"]
 
 
-class QueryError(ValueError):
+class QueryError(InputError):
     """Invalid query data, answer, mode policy or supervisor action.
 
     Parameters

@@ -25,6 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
+from tasking.errors import PlotUnavailableError
 from tasking.queries.errors import QueryClosedError, QueryError
 from tasking.queries.manager import DecisionFunction, QueryHandle, QueryManager
 from tasking.queries.modes import Mode
@@ -63,12 +64,8 @@ CONTINUE = "continue"
 Routes = Mapping[str, Sequence[str]]
 
 
-class PlotUnavailableError(ImportError):
-    """matplotlib, needed for the PNG rendering, is not installed (extra ``tasking[plot]``)."""
-
-
 class IncumbentLike(Protocol):
-    """What the supervisor reads of an incumbent (``tasking.planner.PlanIncumbent`` fits)."""
+    """What the supervisor reads of an incumbent (``tasking.planning.milp.PlanIncumbent`` fits)."""
 
     @property
     def elapsed(self) -> float:

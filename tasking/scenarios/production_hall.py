@@ -260,16 +260,15 @@ def write_json(path: str | Path) -> None:
     Path(path).write_text(json.dumps(d, indent=1) + "\n", encoding="utf-8")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m tasking.scenarios.production_hall [PATH]``: rewrite the shipped instance."""
+def main(argv: Sequence[str] | None = None) -> Path:
+    """``python -m tasking.scenarios.production_hall [PATH]``: rewrite the shipped instance (its path)."""
     args = list(sys.argv[1:] if argv is None else argv)
     out = (
         Path(args[0]) if args else Path(__file__).resolve().parents[2] / "instances" / "production_hall.json"
     )
     write_json(out)
-    print("wrote", out)
-    return 0
+    return out
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    print("wrote", main())  # the script's output; the library does not print

@@ -32,9 +32,9 @@ plus a constant start-up time ``reaction`` (0.1 s), which keeps every cost
 > 0 as the cost pipeline requires (0 marks a supervisor assignment).
 Orientation is not modelled (the players walk omnidirectionally).
 
-Allocation.  :class:`~tasking.allocators.PriorityRoles` (priority order,
+Allocation.  :class:`~tasking.allocation.allocators.PriorityRoles` (priority order,
 hysteresis ``alpha``, hold ``beta`` on the injected clock) after the
-supervisor's commands went through :func:`tasking.costs.modify_costs`.  The
+supervisor's commands went through :func:`tasking.allocation.modifiers.modify_costs`.  The
 dedicated goalkeeper is the thesis's fixed allocation: ``Assign``
 goalkeeper to the keeper and ``Forbid`` the goalkeeper role to the others.
 
@@ -105,10 +105,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tasking.allocators import PriorityRoles, RoleState
-from tasking.command_log import CommandLog
+from tasking.allocation.allocators import PriorityRoles, RoleState
+from tasking.allocation.modifiers import modify_costs
 from tasking.commands import Assign, Command, Forbid
-from tasking.costs import modify_costs
+from tasking.commands.recency import CommandLog
 from tasking.events import Change, Engine, Event, Rules
 from tasking.instance import Instance, InstanceError, Robot, Task
 from tasking.io import instance_from_dict, instance_to_dict
@@ -346,7 +346,7 @@ def role_costs(
         Role targets (:func:`role_targets`).
     reaction : float
         Start-up time added to every cost (> 0 keeps the costs valid for
-        :func:`tasking.costs.modify_costs`).
+        :func:`tasking.allocation.modifiers.modify_costs`).
 
     Returns
     -------
@@ -793,7 +793,7 @@ class RoleTeam:
         self.k = 0
 
     def modified(self, costs: FloatArray, log: CommandLog) -> FloatArray:
-        """The costs after the commands of ``log`` (:func:`tasking.costs.modify_costs`).
+        """The costs after the commands of ``log`` (:func:`tasking.allocation.modifiers.modify_costs`).
 
         For finite costs > 0 the Figure 5.4 hierarchy is a fixed mask per
         log: ``inf`` where a command forbids or binds, 0 for a held

@@ -46,8 +46,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, cast
 
-from tasking.allocators import Allocator
-from tasking.command_log import Directives
+from tasking.allocation.allocators import Allocator
 from tasking.commands import (
     Command,
     CommandError,
@@ -55,6 +54,7 @@ from tasking.commands import (
     command_from_dict,
     command_to_dict,
 )
+from tasking.commands.recency import Directives
 from tasking.events.config import Rules
 from tasking.events.engine import Engine
 from tasking.events.errors import EventError
@@ -63,8 +63,8 @@ from tasking.events.policies import PolicyManager, PolicySet
 from tasking.events.tags import TagRegistry
 from tasking.instance import Instance, Task
 from tasking.plan import evaluate
-from tasking.planner import PlanCallback
 from tasking.planning.base import PlannerLike
+from tasking.planning.milp import PlanCallback
 from tasking.queries.conflicts import QueryConflictResolver
 from tasking.queries.errors import QueryClosedError, QueryError
 from tasking.queries.examples import object_recognition

@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from tasking.command_log import CommandLog, Directives
 from tasking.commands import (
     AddTask,
     Assign,
@@ -31,6 +30,7 @@ from tasking.commands import (
     Resume,
     UnlockTask,
 )
+from tasking.commands.recency import CommandLog, Directives, PairDirectives
 from tasking.instance import Instance
 from tasking.sim.live_json import strict_object
 from tasking.sim.simulator import Simulator
@@ -99,6 +99,10 @@ def meaning(value: Any) -> Any:
     """What a resolution means, without labels or log positions (to compare two resolutions)."""
     if isinstance(value, np.ndarray):
         return (value.shape, value.dtype.str, value.tobytes())
+    if isinstance(value, PairDirectives):
+        # factored layers hold log positions; what they mean is the per-pair factor and forbid
+        factor, forbidden, _source = value.dense()
+        return (meaning(factor), meaning(forbidden))
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return tuple(
             (f.name, meaning(getattr(value, f.name)))

@@ -60,6 +60,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tasking.arena import Terrain
+from tasking.errors import MissingExtraError
 from tasking.events.event import Criticality, Event, thaw_value
 from tasking.sim.runner import SimResult, SimStep
 from tasking.sim.world import SimError, SimRobot, World
@@ -106,7 +107,7 @@ PLAN_SCHEMA: dict[str, Any] = {
 }
 
 
-class McapUnavailableError(ImportError):
+class McapUnavailableError(MissingExtraError, ImportError):
     """The ``mcap`` extra (Foxglove SDK) is not installed."""
 
 

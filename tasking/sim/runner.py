@@ -4,9 +4,9 @@
 
 - an **instantaneous** allocator (greedy, Hungarian, auction — one task per
   robot, costs through the supervisor cost pipeline
-  :func:`tasking.costs.instant_pipeline`), re-allocated whenever the state
+  :func:`tasking.allocation.modifiers.instant_pipeline`), re-allocated whenever the state
   changes; or
-- the **time-extended** MILP (:class:`tasking.planner.Planner`, any backend)
+- the **time-extended** planner (:class:`tasking.planning.milp.Planner`: a MILP, or the CP-SAT circuit model)
   with rolling horizon ``p``: each re-plan schedules up to ``p`` tasks per
   robot from where the robots are now.
 
@@ -34,7 +34,7 @@ meet is dropped from the planning instance (the lateness is sunk; without
 this an empty plan can be optimal because any work delays the late task's
 estimated completion, and the mission would stall).  Every executed plan is
 checked with :func:`tasking.plan.validate` (and instantaneous allocations
-against the hard commands with :func:`tasking.costs.violations`); the
+against the hard commands with :func:`tasking.allocation.modifiers.violations`); the
 findings are kept in :attr:`SimStep.violations`.
 """
 
@@ -49,16 +49,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tasking.allocators import Allocator, get_allocator
-from tasking.command_log import CommandLog
+from tasking.allocation.allocators import Allocator, get_allocator
+from tasking.allocation.modifiers import instant_pipeline, violations
 from tasking.commands import AddTask, Command, DeleteTask, ModifyTask, UnlockTask
-from tasking.costs import instant_pipeline, violations
+from tasking.commands.recency import CommandLog
 from tasking.events.event import Event
 from tasking.instance import Instance
-from tasking.mission import sink_missed_deadlines
 from tasking.plan import plan_from_routes, validate
-from tasking.planner import PlanCallback
 from tasking.planning.base import PlannerLike
+from tasking.planning.milp import PlanCallback
+from tasking.planning.mission import sink_missed_deadlines
 from tasking.sim.faults import Fault
 from tasking.sim.simulator import Metrics, Simulator
 from tasking.sim.supervisors import Supervisor

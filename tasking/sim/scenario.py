@@ -94,11 +94,11 @@ class PlannerSpec:
     Attributes
     ----------
     allocator : str or None
-        Instantaneous method; ``None`` when the MILP is used.
+        Instantaneous method; ``None`` when the time-extended planner is used.
     horizon : int or None
-        Rolling horizon p of the MILP.
+        Rolling horizon p of the time-extended planner.
     backend, formulation : str or None
-        MILP backend and formulation (formulation None = the backend's natural one).
+        Planner backend and formulation (formulation None = the backend's natural one).
     time_limit : float
         Per re-plan solver limit (s).
     sync : bool

@@ -16,6 +16,7 @@ The strategies and :func:`check_constraint` need hypothesis
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 from tasking.testing.brute_force import (
@@ -49,9 +50,9 @@ def __getattr__(name: str) -> Any:
                 "tasking.testing." + name + " needs hypothesis: pip install 'tasking[testing]'"
             ) from None
         if name == "strategies":
-            from tasking.testing import strategies
-
-            return strategies
+            # import_module, not "from tasking.testing import strategies": that looks the name up
+            # on this package first, which calls this __getattr__ again (RecursionError)
+            return importlib.import_module("tasking.testing.strategies")
         from tasking.testing.check import check_constraint
 
         return check_constraint

@@ -34,6 +34,7 @@ from collections.abc import Collection, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from tasking.commands.application import prepare
 from tasking.instance import Instance
 from tasking.plan import evaluate
 
@@ -195,13 +196,13 @@ def brute_force(
     ----------
     instance : Instance
         The problem (for commands, the prepared instance:
-        :meth:`tasking.planner.Planner.prepare`).
+        :meth:`tasking.planning.milp.Planner.prepare`).
     horizon : int, optional
         Most tasks per robot; default ``instance.horizon``.
     constraints : sequence of constraint objects, optional
         Objects of the constraint protocol (``label``, ``hard``, ``penalty``,
         ``check``, ``violation``, ``schedule_precedences``), e.g.
-        :attr:`tasking.command_log.Directives.all_constraints`.
+        :attr:`tasking.commands.recency.Directives.all_constraints`.
 
     Returns
     -------
@@ -266,13 +267,11 @@ def reference(
 ) -> Reference:
     """Brute-force ``instance`` under ``commands`` exactly as the planners see them.
 
-    The commands are prepared as :meth:`tasking.planner.Planner.prepare`
+    The commands are prepared as :meth:`tasking.planning.milp.Planner.prepare`
     does (mission edits, recency, soft cost factors), then every plan of the
     prepared instance is searched (:func:`brute_force`).
     """
-    from tasking.planner import Planner
-
-    prep = Planner().prepare(instance, list(commands), done)
+    prep = prepare(instance, list(commands), done)
     cons = prep.directives.all_constraints
     prec = prep.directives.precedences(prep.instance)
     p = prep.instance.horizon if horizon is None else horizon

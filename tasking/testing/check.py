@@ -42,8 +42,8 @@ def solve_with(
     method: str, instance: Instance, commands: Sequence[Command], *, time_limit: float = 20.0
 ) -> Any:
     """Plan ``instance`` under ``commands`` with one of :data:`METHODS` (a :class:`~tasking.plan.Plan`)."""
-    from tasking.backends import SolveOptions
-    from tasking.planner import Planner
+    from tasking.planning.backends import SolveOptions
+    from tasking.planning.milp import Planner
 
     if method in EXACT_METHODS:
         opts = SolveOptions(time_limit=time_limit, mip_rel_gap=0.0, threads=1, seed=0)
@@ -51,9 +51,9 @@ def solve_with(
             instance, commands=commands
         )
     if method == "lns":
-        from tasking.local_search import anytime_plan
+        from tasking.planning.lns import lns_plan
 
-        return anytime_plan(instance, commands=commands, time_limit=0.0, seed=0)
+        return lns_plan(instance, commands=commands, time_limit=0.0, seed=0)
     raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
 
 
@@ -64,7 +64,7 @@ def _problems(method: str, instance: Instance, commands: Sequence[Command], tol:
     ref = reference(instance, None, commands)
     out: list[str] = []
     from tasking.constraints import UnsupportedConstraintError
-    from tasking.local_search import UnsupportedCommandError
+    from tasking.planning.lns import UnsupportedCommandError
 
     try:
         plan = solve_with(method, instance, commands)

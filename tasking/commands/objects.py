@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
+from tasking.errors import InputError
 from tasking.instance import InstanceError, Task
 from tasking.jsonfile import read_json
 
@@ -56,7 +57,7 @@ SOFT_GROUP_FACTOR = 0.5
 SOFT_EXCLUDE_FACTOR = 10.0
 
 
-class CommandError(ValueError):
+class CommandError(InputError):
     """A command is malformed or names something that does not exist.
 
     Attributes
@@ -417,7 +418,7 @@ _FIELDS: dict[str, set[str]] = {
 
 
 def command_from_dict(data: Any, where: str = "command") -> Command:
-    """Build a command from its JSON form (see the README for the shapes)."""
+    """Build a command from its JSON form (shapes: ``docs/formats/commands.md``)."""
     if not isinstance(data, Mapping):
         raise CommandError(where, f"must be an object, got {type(data).__name__}")
     kind = data.get("kind")
