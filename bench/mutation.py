@@ -1,17 +1,25 @@
 """Mutation testing of core modules with mutmut 3, in a scratch copy of the tree (issue 19).
 
 ``python -m bench.mutation [PRESET ...] [--modules PATH ...] [--tests PATH ...] [--workdir DIR]
-[--max-children N]``
+[--rev COMMIT] [--only PATTERN ...] [--max-children N]``
 
 copies ``tasking/``, ``formulations/``, ``tests/``, ``instances/``, ``docs/``, ``bench/``,
 ``README.md``, ``.ci/`` and ``pyproject.toml`` (``COPY``: everything at the top level that a test
 reads) into ``--workdir`` (default ``/tmp/tasking-mutation``, emptied first; the
 working tree is never touched; ``--rev COMMIT`` copies that commit instead, which keeps other
-sessions' unfinished edits in the shared tree out), writes mutmut's ``setup.cfg`` there, runs
+sessions' unfinished edits in the shared tree out; a commit git does not know is refused with one
+line on stderr and exit code 2), writes mutmut's ``setup.cfg`` there, runs
 ``mutmut run`` on the selected modules with only the selected (fast) test files, and prints the
 command, the wall time, the counts per outcome and every mutant not killed with its diff (Markdown, for
 ``bench/results/mutation.md``).  It is a maintained report, not a CI gate: the exit code is 0
 whenever mutmut ran.
+
+mutmut runs with ``HYPOTHESIS_PROFILE=mutation`` (the profile of ``tests/conftest.py``: 25 examples
+where a test does not set its own number, derandomized, no database, no deadline and no shrinking),
+so a killed mutant costs its first failing example rather than a shrunk one (30-137 s each before).
+``--only PATTERN ...`` passes mutant-name patterns to ``mutmut run`` (``fnmatch``, e.g.
+``'tasking.allocation.modifiers.x__scaled__mutmut_*'``): only those mutants are run, the others are
+reported as not checked.
 
 A preset names one module (or two) and the fast test files that exercise it (``PRESETS``:
 ``events``, ``plan``, ``requirements``, ``exact``, ``command_log``, ``costs``); several presets run one
@@ -173,7 +181,13 @@ def _config(modules: list[str], tests: list[str]) -> str:
 
 
 def _run(
-    modules: list[str], tests: list[str], work: Path, max_children: int, label: str, rev: str | None
+    modules: list[str],
+    tests: list[str],
+    work: Path,
+    max_children: int,
+    label: str,
+    rev: str | None,
+    only: list[str] | None = None,
 ) -> int:
     """One mutmut run over ``modules`` with ``tests`` in ``work``; prints its Markdown report."""
     mutmut = shutil.which("mutmut")
@@ -182,9 +196,10 @@ def _run(
     (work / "setup.cfg").write_text(_config(modules, tests), encoding="utf-8")
     load_before = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else []
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["HYPOTHESIS_PROFILE"] = "mutation"  # tests/conftest.py: few examples, no shrinking
     t0 = time.perf_counter()
     run = subprocess.run(
-        [mutmut, "run", "--max-children", str(max_children)],
+        [mutmut, "run", "--max-children", str(max_children), *(only or [])],
         cwd=work,
         env=env,
         capture_output=True,
@@ -254,6 +269,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="COMMIT",
         help="copy this commit (git archive) instead of the working tree, e.g. HEAD",
     )
+    ap.add_argument(
+        "--only",
+        nargs="+",
+        metavar="PATTERN",
+        help="run only the mutants whose names match (fnmatch), e.g. 'tasking.plan.x_evaluate__mutmut_*'",
+    )
     ap.add_argument("--max-children", type=int, default=1, help="parallel mutant runs (default 1)")
     args = ap.parse_args(argv)
     unknown = [n for n in args.presets if n not in PRESETS]
@@ -267,6 +288,15 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         print(f"python -m bench.mutation: error: not a file: {missing[0]}", file=sys.stderr)
         return 2
+    if args.rev is not None:
+        known = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet", f"{args.rev}^{{commit}}"],
+            capture_output=True,
+            text=True,
+        )
+        if known.returncode != 0:
+            print(f"python -m bench.mutation: error: not a commit: {args.rev}", file=sys.stderr)
+            return 2
     if shutil.which("mutmut") is None:
         print(
             "python -m bench.mutation: error: mutmut is not installed (pip install 'tasking[dev]')",
@@ -277,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
     rc = 0
     for label, mods, tests in runs:
         work = args.workdir.resolve() if len(runs) == 1 else args.workdir.resolve() / label
-        rc = max(rc, _run(mods, tests, work, args.max_children, label, args.rev))
+        rc = max(rc, _run(mods, tests, work, args.max_children, label, args.rev, args.only))
     return rc
 
 

@@ -8,10 +8,20 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hypothesis import settings
+from hypothesis import Phase, settings
 
 # CI runs derandomized (the same examples every run): HYPOTHESIS_PROFILE=ci, or CI set
 settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+# mutation testing (bench/mutation.py sets HYPOTHESIS_PROFILE=mutation): fewer examples, the same
+# ones every run, and no shrinking -- a mutant is killed by the first failing example, unshrunk
+settings.register_profile(
+    "mutation",
+    max_examples=25,
+    phases=(Phase.explicit, Phase.reuse, Phase.generate, Phase.target),
+    deadline=None,
+    derandomize=True,
+    database=None,
+)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default"))
 
 _HERE = str(Path(__file__).resolve().parent)
