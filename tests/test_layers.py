@@ -84,7 +84,7 @@ def test_importing_the_package_imports_no_module_until_a_name_is_used(package):
     code = (
         f"import sys, {package} as p\n"
         "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('numpy', 'scipy', 'formulations')"
-        " or m.count('.') > p.__name__.count('.') and m.startswith('tasking.'))\n"
+        " or m.count('.') > p.__name__.count('.') and m.startswith('tasking.') and m != 'tasking._lazy')\n"
         "print(heavy)\n"
         "getattr(p, p.__all__[0])\n"
         "print(p.__all__[0] in vars(p))\n"

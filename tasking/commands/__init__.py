@@ -13,9 +13,9 @@ command objects.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from tasking._lazy import lazy_attributes
 from tasking.commands.objects import (
     KINDS,
     AddTask,
@@ -68,23 +68,14 @@ __all__ = [
     "prepare",
 ]
 
-_LAZY = {
-    "CommandLog": "recency",
-    "Directives": "recency",
-    "MissionState": "recency",
-    "Prepared": "application",
-    "as_log": "application",
-    "prepare": "application",
+_HOME = {
+    "CommandLog": "tasking.commands.recency",
+    "Directives": "tasking.commands.recency",
+    "MissionState": "tasking.commands.recency",
+    "Prepared": "tasking.commands.application",
+    "as_log": "tasking.commands.application",
+    "prepare": "tasking.commands.application",
 }
+"""The names imported on first use (PEP 562), and their modules."""
 
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f"tasking.commands.{_LAZY[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'tasking.commands' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_attributes(__name__, _HOME, __all__)

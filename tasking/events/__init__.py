@@ -17,11 +17,11 @@ Importing this package has no side effects.
 
 from __future__ import annotations
 
-import importlib
 import sys
 import types
-import warnings
 from typing import TYPE_CHECKING, Any
+
+from tasking._lazy import lazy_attributes
 
 if TYPE_CHECKING:  # the names for type checkers; at run time __getattr__ imports each on first use
     from tasking.events.config import OPERATORS, Rules, load_rules, operator_from_dict, save_rules
@@ -174,30 +174,13 @@ __all__ = [
 ]
 
 
-_DEPRECATED = {"Sequence": "FollowedBy", "Collection": "Gather"}
+_DEPRECATED = {
+    "Sequence": ("FollowedBy", "the old name shadows collections.abc.Sequence"),
+    "Collection": ("Gather", "the old name shadows collections.abc.Collection"),
+}
 """Old names that shadowed ``collections.abc``; aliases for one release."""
 
-
-def __getattr__(name: str) -> Any:
-    """Import the public name ``name`` from its module on first use (PEP 562)."""
-    if name in _DEPRECATED:
-        new = _DEPRECATED[name]
-        warnings.warn(
-            f"tasking.events.{name} is deprecated: use {new} (the old name shadows collections.abc.{name})",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return __getattr__(new)
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(home), name)
-    globals()[name] = value  # later lookups do not come here
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_attributes(__name__, _HOME, __all__, _DEPRECATED)
 
 
 class _Package(types.ModuleType):
