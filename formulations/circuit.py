@@ -243,6 +243,9 @@ class CircuitModel(BlockLookup):
         Precedences (scaled lags): ``(PT)`` rows make the robot doing
         ``after`` wait, ``tbar[after] = max(A, t_min, tbar[before] + lag)``
         when both are scheduled.
+    prec_lag_value : ndarray of float
+        The same lags unscaled, as given: :meth:`objective_of` schedules with
+        them (``prec_lag / scale`` is rounded to the scale's grid).
     offset : float
         Constant added to the objective.
     name : str
@@ -291,6 +294,7 @@ class CircuitModel(BlockLookup):
     prec_before: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     prec_after: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     prec_lag: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    prec_lag_value: FloatArray = field(default_factory=lambda: np.zeros(0))
 
     # ------------------------------------------------------------------ sizes
 
@@ -405,7 +409,7 @@ class CircuitModel(BlockLookup):
         if not self.has_objective:
             return 0.0
         xv = np.asarray(x, dtype=np.float64)
-        prec = (self.prec_before, self.prec_after, self.prec_lag / self.scale)
+        prec = (self.prec_before, self.prec_after, self.prec_lag_value)
         value = route_objective(self.data, self.routes_of(xv), prec) + self.offset
         for b in self.col_blocks:
             if b.name.startswith("slack"):
@@ -703,6 +707,7 @@ class CircuitFormulation:
             prec_before=pb,
             prec_after=pa,
             prec_lag=plag_s,
+            prec_lag_value=np.asarray(plag, dtype=np.float64),
         )
         out = self.extend(data, _with_objective_scale(model), requirements)
         if self.dominance:

@@ -475,3 +475,24 @@ def test_commands_undo_the_dominance_of_the_tasks_they_touch() -> None:
         assert fixed[4] == 0 and fixed.sum() == data.m - 1  # 1 able robot x 9 slots < 18 tasks
     res, routes, _ = solve_circuit(data, [forbid])
     assert res.status is Status.OPTIMAL and routes is not None and 4 not in routes[1]
+
+
+@pytest.mark.parametrize("lag", [1.0 / 3.0, 2.7182818])
+def test_a_lag_the_scale_rounds_is_evaluated_with_its_own_value(lag: float) -> None:
+    # the model's integer lag is rint(lag * scale); the reported objective uses the given lag, and
+    # the rounded model's bound does not make the plan "optimal" beyond the 1e-6 gap
+    from tasking.constraints import Precede
+    from tasking.planning import solve
+
+    K = np.array(
+        [[[1, 4, 9], [0, 3, 8], [3, 0, 5], [8, 5, 0]], [[6, 2, 3], [0, 4, 5], [4, 0, 1], [5, 1, 0]]], float
+    )
+    tasks = tuple(Task(f"t{j}", t_min=float(j), revenue=20.0) for j in range(3))
+    inst = Instance(robots=(Robot("a"), Robot("b")), tasks=tasks, costs=K, alpha_idle=1.0, horizon=2)
+    plan = solve(inst, 2, [Precede("t0", "t2", lag=lag)], method="circuit/cpsat", time_limit=30)
+    assert plan.method == "circuit/cpsat" and plan.status.has_plan
+    assert plan.routes == {"a": ("t0",), "b": ("t1", "t2")}  # t2 waits for t0 + lag
+    ev = evaluate(inst, plan.routes, 2, precedences=[("t0", "t2", lag)])
+    assert plan.objective == pytest.approx(ev.objective, rel=1e-12, abs=1e-12)
+    assert plan.bound <= plan.objective and plan.objective - plan.bound <= 1e-3  # the lag's rounding
+    assert (plan.status is Status.OPTIMAL) == (plan.gap <= 1e-6)
