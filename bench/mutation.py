@@ -85,6 +85,7 @@ PRESETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
         (
             "tests/test_guard_commands.py",
             "tests/test_guard_formulations.py",
+            "tests/test_guard_requirements.py",  # GroupReq.milp, LinearReq, Term (were no-test)
             "tests/test_thesis_formulation.py",
         ),
     ),
@@ -94,6 +95,7 @@ PRESETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "tests/test_thesis_formulation.py",
             "tests/test_guard_formulations.py",
             "tests/test_guard_commands.py",
+            "tests/test_guard_requirements.py",
         ),
     ),
     "command_log": (

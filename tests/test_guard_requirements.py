@@ -1,0 +1,281 @@
+"""Group rows on the MILP and user-defined linear rows on both models, against brute force (issue 19).
+
+`test_guard_commands.py` checks `Group` with the default method, which runs the circuit model, and
+no fast test reached `formulations.requirements.LinearReq` (a user's constraint written as linear
+rows over model quantities: visits, arcs, scheduled flags, completion times).  Here each case is
+chosen so that the unconstrained optimum breaks it, the named method must make the plan, and its
+objective must equal the enumerated optimum of the plans that meet the rule, whose meaning is
+checked on the routes here, not through the library's code.  OR-Tools is optional: the circuit
+cases are skipped without it, the MILP (HiGHS, core) cases always run.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import pytest
+from test_guard_commands import Routes, all_routes, instance
+
+from formulations.requirements import LinearReq, Term
+from tasking import Instance, solve, validate
+from tasking.commands import Group
+from tasking.constraints import Constraint
+from tasking.plan import Evaluation, Status, evaluate
+
+HAS_CPSAT = importlib.util.find_spec("ortools") is not None
+METHODS = [
+    "exact/highs",
+    pytest.param("circuit/cpsat", marks=pytest.mark.skipif(not HAS_CPSAT, reason="needs ortools")),
+]
+SEEDS = range(4)
+Ok = Callable[[Routes, Evaluation], bool]
+
+# one term: (quantity, task id, coefficient, robot id or None, the task it follows or None)
+TermSpec = tuple[str, str, float, str | None, str | None]
+RowSpec = tuple[tuple[TermSpec, ...], float, float]
+
+
+@dataclass(frozen=True)
+class Rows(Constraint):
+    """A user's constraint given as linear rows over task and robot ids (not in the package).
+
+    Its meaning is computed here from the routes and their schedule (`value`), independently of
+    the model's quantities.
+    """
+
+    kind: ClassVar[str] = "guard_rows"
+    rows: tuple[RowSpec, ...] = ()
+
+    def describe(self) -> str:
+        return f"{len(self.rows)} linear rows"
+
+    def task_ids(self) -> tuple[str, ...]:
+        return tuple(sorted({t[1] for terms, _, _ in self.rows for t in terms}))
+
+    def robot_ids(self) -> tuple[str, ...]:
+        return tuple(sorted({t[3] for terms, _, _ in self.rows for t in terms if t[3] is not None}))
+
+    def excess(self, routes: Mapping[str, Sequence[str]], ev: Evaluation) -> float:
+        """Total amount by which the rows are broken (0 when all hold)."""
+        out = 0.0
+        for terms, lo, hi in self.rows:
+            v = sum(c * value(q, t, r, a, routes, ev) for q, t, c, r, a in terms)
+            out += max(0.0, lo - v, v - hi)
+        return out
+
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        return [f"'{self.label}' does not hold"] if self.excess(routes, evaluation) > 1e-6 else []
+
+    def violation(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> float:
+        return self.excess(routes, evaluation)
+
+    def requirements(self, instance: Instance) -> list[LinearReq]:
+        def term(q: str, t: str, c: float, r: str | None, a: str | None) -> Term:
+            return Term(
+                q,
+                instance.task_index(t),
+                coef=c,
+                robot=None if r is None else instance.robot_index(r),
+                after=None if a is None else instance.task_index(a),
+            )
+
+        rows = tuple((tuple(term(*t) for t in terms), lo, hi) for terms, lo, hi in self.rows)
+        return [LinearReq(self.label, rows=rows, slack=self.slack)]
+
+
+def value(
+    q: str, t: str, r: str | None, a: str | None, routes: Mapping[str, Sequence[str]], ev: Evaluation
+) -> float:
+    """The model quantity ``q`` read off the routes (completion: 0 when ``t`` is not scheduled)."""
+    if q == "visit":
+        return float(t in routes.get(r or "", ()))
+    if q == "arc":
+        route = list(routes.get(r or "", ()))
+        return float(any((x, y) == (a, t) for x, y in itertools.pairwise(route)))
+    if q == "scheduled":
+        return float(any(t in ts for ts in routes.values()))
+    return float(ev.completion_times.get(t, 0.0))
+
+
+def meets(cmd: Rows) -> Ok:
+    """The plans that meet ``cmd``'s rows (its meaning, read off the routes)."""
+    return lambda r, e: cmd.excess(r, e) <= 1e-6
+
+
+def brute(inst: Instance, ok: Ok = lambda r, e: True) -> tuple[float, Routes]:
+    best, arg = math.inf, {}
+    for routes in all_routes(inst):
+        ev = evaluate(inst, routes)
+        if not ev.violations and ok(routes, ev) and ev.objective < best - 1e-9:
+            best, arg = ev.objective, routes
+    return best, arg
+
+
+def solved_as(inst: Instance, cmd: Constraint | Group, method: str, want: float, ok: Ok) -> None:
+    plan = solve(inst, commands=[cmd], method=method)
+    # the named method made the plan: a crash of its model would fall back to the LNS or greedy
+    assert plan.method == method and plan.reason == "named by the caller", plan.reason
+    assert plan.status is Status.OPTIMAL, (plan.status, plan.message)
+    assert plan.refused == () and validate(inst, plan) == []
+    routes = {r: tuple(ts) for r, ts in plan.routes.items()}
+    assert ok(routes, evaluate(inst, routes)), routes
+    assert plan.objective == pytest.approx(want, abs=1e-5), routes
+
+
+def _cases(inst: Instance, free: Routes) -> list[tuple[str, Rows]]:
+    """Rows of each quantity kind that the free optimum ``free`` breaks."""
+    ev = evaluate(inst, free)
+    rids = [r.id for r in inst.robots]
+    tids = [t.id for t in inst.tasks]
+    own = {t: r for r, ts in free.items() for t in ts}
+    out: list[tuple[str, Rows]] = []
+    if own:
+        # visit, with a lower bound: another robot must do a task the optimum gives to one robot
+        t, r = next(iter(own.items()))
+        other = next(x for x in rids if x != r)
+        out.append(("visit_lo", Rows(rows=(((("visit", t, 1.0, other, None),), 1.0, math.inf),))))
+        # visit with a coefficient and an upper bound: 2 x (r does t) <= 1
+        out.append(("visit_hi", Rows(rows=(((("visit", t, 2.0, r, None),), -math.inf, 1.0),))))
+    arcs = [(r, ts[k], ts[k + 1]) for r, ts in free.items() for k in range(len(ts) - 1)]
+    if arcs:
+        r, a, b = arcs[0]
+        out.append(("arc", Rows(rows=(((("arc", b, 1.0, r, a),), -math.inf, 0.0),))))
+    idle = [t for t in tids if t not in own]
+    if len(own) >= 2:
+        # at most one of two scheduled tasks
+        a, b = sorted(own)[:2]
+        out.append(
+            (
+                "scheduled_hi",
+                Rows(
+                    rows=(
+                        (
+                            (("scheduled", a, 1.0, None, None), ("scheduled", b, 1.0, None, None)),
+                            -math.inf,
+                            1.0,
+                        ),
+                    )
+                ),
+            )
+        )
+    if idle:
+        out.append(("scheduled_lo", Rows(rows=(((("scheduled", idle[0], 1.0, None, None),), 1.0, 1.0),))))
+    if own:
+        # the latest task of the optimum must complete earlier (or be left out)
+        t = max(own, key=lambda x: ev.completion_times[x])
+        by = 0.8 * ev.completion_times[t]
+        out.append(("completion", Rows(rows=(((("completion", t, 1.0, None, None),), -math.inf, by),))))
+    if len(own) >= 2:
+        # two rows in one block: both must hold
+        (a, ra), (b, rb) = sorted(own.items())[:2]
+        rows: tuple[RowSpec, ...] = (
+            ((("visit", a, 1.0, ra, None),), -math.inf, 0.0),
+            ((("visit", b, 1.0, rb, None),), -math.inf, 0.0),
+        )
+        out.append(("two_rows", Rows(rows=rows)))
+    return out
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_user_linear_rows_bind_and_match_brute_force(method: str, seed: int) -> None:
+    inst = instance(seed)
+    free, free_routes = brute(inst)
+    bound = set()
+    for name, cmd in _cases(inst, free_routes):
+        ok = meets(cmd)
+        want, _ = brute(inst, ok)
+        if not want > free + 1e-6:
+            continue  # another plan meets the rows at the same objective: the case does not bind
+        bound.add(name)
+        solved_as(inst, cmd, method, want, ok)
+    assert len(bound) >= 4, bound
+
+
+def test_every_quantity_kind_binds_on_some_seed() -> None:
+    # the test above must not pass by skipping: each kind of row binds on one of the seeds
+    kinds: set[str] = set()
+    for seed in SEEDS:
+        inst = instance(seed)
+        free, routes = brute(inst)
+        for name, cmd in _cases(inst, routes):
+            if brute(inst, meets(cmd))[0] > free + 1e-6:
+                kinds.add(name)
+    assert kinds >= {"visit_lo", "visit_hi", "arc", "scheduled_hi", "completion", "two_rows"}, kinds
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_soft_linear_rows_price_their_violation(method: str) -> None:
+    inst = instance(0)
+    free, routes = brute(inst)
+    t, r = next((t, r) for r, ts in routes.items() for t in ts)
+    for penalty in (0.5, 500.0):
+        cmd = Rows(rows=(((("visit", t, 1.0, r, None),), -math.inf, 0.0),), hard=False, penalty=penalty)
+        best = math.inf
+        for rs in all_routes(inst):
+            ev = evaluate(inst, rs)
+            if not ev.violations:
+                best = min(best, ev.objective + penalty * cmd.excess(rs, ev))
+        plan = solve(inst, commands=[cmd], method=method)
+        assert plan.method == method and plan.reason == "named by the caller"
+        assert plan.status is Status.OPTIMAL
+        got = evaluate(inst, {k: tuple(v) for k, v in plan.routes.items()})
+        price = penalty * cmd.excess(plan.routes, got)
+        assert got.objective + price == pytest.approx(best, abs=1e-5), penalty
+        assert (price > 0) is (penalty < 1.0), penalty  # cheap: broken; dear: kept
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("least", [None, 2])
+def test_group_binds_on_each_method(method: str, seed: int, least: int | None) -> None:
+    # three tasks no robot of the optimum does all (or two of, with min_tasks=2): one robot must
+    inst = instance(seed, m=4, p=3) if least is None else instance(seed, m=5, p=2)
+    _, free = brute(inst)
+    k = 3 if least is None else least
+    tids = next(
+        c
+        for c in itertools.combinations([t.id for t in inst.tasks], 3)
+        if not any(len(set(c) & set(ts)) >= k for ts in free.values())
+    )
+
+    def ok(r: Routes, e: Evaluation) -> bool:
+        return any(len(set(tids) & set(ts)) >= k for ts in r.values())
+
+    want, _ = brute(inst, ok)
+    assert want > brute(inst)[0] + 1e-6
+    solved_as(inst, Group(tasks=tids, min_tasks=least), method, want, ok)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"quantity": "time", "task": 0}, "Term.quantity: unknown quantity 'time'"),
+        ({"quantity": "visit", "task": 0}, "Term.robot: a visit term needs a robot"),
+        ({"quantity": "arc", "task": 0}, "Term.robot: a arc term needs a robot"),
+        ({"quantity": "arc", "task": 0, "robot": 0}, "Term.after: an arc term needs the task it follows"),
+    ],
+)
+def test_a_term_missing_its_robot_or_predecessor_is_refused(kwargs: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValueError, match=f"^{message}$"):
+        Term(**kwargs)
+    # what each quantity needs is enough
+    assert Term("scheduled", 0).coef == 1.0 and Term("completion", 1).robot is None
+    assert Term("visit", 0, robot=1).after is None and Term("arc", 0, robot=1, after=2).after == 2
+
+
+@pytest.mark.skipif(not HAS_CPSAT, reason="needs ortools")
+def test_a_fractional_coefficient_has_no_circuit_form() -> None:
+    inst = instance(0)
+    cmd = Rows(rows=(((("visit", "t0", 0.5, "r0", None),), -math.inf, 0.0),))
+    plan = solve(inst, commands=[cmd], method="circuit/cpsat")
+    assert plan.method != "circuit/cpsat"
+    assert plan.reason.endswith(
+        "circuit/cpsat failed: RequirementFormError: "
+        "#0 1 linear rows: the circuit form needs integer coefficients"
+    ), plan.reason
