@@ -18,6 +18,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+import numpy as np
 import pytest
 from test_guard_commands import Routes, all_routes, instance
 
@@ -279,3 +280,73 @@ def test_a_fractional_coefficient_has_no_circuit_form() -> None:
         "circuit/cpsat failed: RequirementFormError: "
         "#0 1 linear rows: the circuit form needs integer coefficients"
     ), plan.reason
+
+
+@dataclass(frozen=True)
+class Given(Constraint):
+    """A user's constraint that hands the model a requirement object as it is (bad indices too)."""
+
+    kind: ClassVar[str] = "guard_given"
+    req: Any = None
+
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        return []
+
+    def requirements(self, instance: Instance) -> list[Any]:
+        return [self.req]
+
+
+def _bad(robot: int, task: int) -> list[tuple[Any, str]]:
+    """Each requirement kind with ``robot``/``task`` as one index, and the error it must give.
+
+    ``"robot"``/``"task"``: the documented ``ValueError`` of the range check; ``"IndexError"``: a
+    task index past the end that the model's ``touched``/``blocked`` masks read before the range
+    check (a found defect: `CircuitFormulation.extend` documents a ``ValueError``).
+    """
+    from formulations.requirements import (
+        AssignReq,
+        DifferentRobotsReq,
+        ExcludeReq,
+        ForbidReq,
+        GroupReq,
+        PrecedeReq,
+        RouteLimitReq,
+        SameRobotReq,
+    )
+
+    r, t, zero, one = np.array([robot]), np.array([task]), np.array([0]), np.array([1])
+    late = "IndexError" if task >= 0 else "task"  # a negative index wraps in the masks
+    return [
+        (AssignReq("g", task=task, robots=(0,)), "task"),
+        (AssignReq("g", task=0, robots=(robot,)), "robot"),
+        (ForbidReq("g", robots=r, tasks=zero), "robot"),
+        (ForbidReq("g", robots=zero, tasks=t), late),
+        (GroupReq("g", tasks=(0, task)), "task"),
+        (ExcludeReq("g", robots=r, a=zero, b=one), "robot"),
+        (ExcludeReq("g", robots=zero, a=t, b=one), "task"),
+        (ExcludeReq("g", robots=zero, a=one, b=t), late),
+        (PrecedeReq("g", before=task, after=0), "task"),
+        (PrecedeReq("g", before=0, after=task), late),
+        (SameRobotReq("g", tasks=(0, task)), late),
+        (DifferentRobotsReq("g", tasks=(task, 0)), late),
+        (RouteLimitReq("g", robots=(robot,), max_cost=5.0), "robot"),
+    ]
+
+
+@pytest.mark.skipif(not HAS_CPSAT, reason="needs ortools")
+@pytest.mark.parametrize(("robot", "task"), [(2, 4), (-1, -1), (2, -1), (-1, 4)])
+def test_the_circuit_model_refuses_an_index_out_of_range(robot: int, task: int) -> None:
+    inst = instance(0)  # 2 robots, 4 tasks
+    for req, what in _bad(robot, task):
+        plan = solve(inst, commands=[Given(req=req)], method="circuit/cpsat", time_limit=0.05)
+        # the model fails: the plan falls back to another method, or none is found
+        said = plan.reason if plan.method != "circuit/cpsat" else plan.message
+        assert plan.method != "circuit/cpsat" or plan.status is Status.NO_SOLUTION
+        if what == "IndexError":
+            assert "circuit/cpsat failed: IndexError: index 4 is out of bounds" in said, (req, said)
+        else:
+            n = {"robot": 1, "task": 3}[what]
+            assert said.endswith(f"circuit/cpsat failed: ValueError: g: {what} index out of range 0..{n}"), (
+                req,
+                said,
+            )
