@@ -266,8 +266,9 @@ def test_every_method_plans_identically_on_both_forms(seed: int) -> None:
     for name in _METHODS:
         if not is_available(name):
             continue
-        a = solve(shared, method=name, time_limit=5.0, seed=0)
-        b = solve(alone, method=name, time_limit=5.0, seed=0)
+        limit = 0.2 if name == "lns" else 5.0  # the LNS searches until its limit (anytime)
+        a = solve(shared, method=name, time_limit=limit, seed=0)
+        b = solve(alone, method=name, time_limit=limit, seed=0)
         assert not validate(shared, a) and not validate(alone, b), name
         if name == "lns":  # wall-clock budget: compared with an injected clock in _same_plans
             continue

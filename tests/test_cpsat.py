@@ -285,8 +285,9 @@ def test_a_milp_model_is_refused_with_a_clear_message() -> None:
         CpSatBackend().solve(ExactFormulation().build(data), OPTS)
 
 
-def test_parameters_accept_lists_and_enum_names(rooms5: tuple[ProblemArrays, CircuitModel]) -> None:
-    _, model = rooms5
+def test_parameters_accept_lists_and_enum_names() -> None:
+    # two rooms at p = 3: FIXED_SEARCH takes 22 s to prove p = 5, 0.2 s for p = 3
+    model = CircuitFormulation().build(load_instance(ROOT / "instances" / "two_rooms.json").arrays(3))
     reference = CpSatBackend().solve(model, OPTS)
     backend = CpSatBackend({"subsolvers": ["default_lp", "lb_tree_search"], "linearization_level": 1})
     res = backend.solve(model, replace(OPTS, threads=2))
