@@ -2,7 +2,8 @@
 
 Build: ``python -m sphinx -W -b html docs docs/_build/html``.  The gallery runs its scripts at build
 time; ``TASKING_DOCS_QUICK=1`` (what ``tests/test_docs.py`` sets) makes every script take its
-smallest variant, so the whole build takes about a minute on two cores.
+smallest variant and leaves the navigation sidebar off the per-object reference pages, so the
+whole build takes about a minute on two cores.
 """
 
 from __future__ import annotations
@@ -116,3 +117,7 @@ html_theme_options = {
     "secondary_sidebar_items": ["page-toc"],
 }
 html_show_sourcelink = False
+if QUICK:
+    # the test build: the per-object reference pages without the navigation sidebar, which the theme
+    # renders anew for each of them (a third of the build); their content, links and warnings are unchanged
+    html_sidebars = {"reference/generated/*": []}

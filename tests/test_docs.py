@@ -1,10 +1,11 @@
 """The documentation builds without a warning, and the docstring examples run.
 
 ``python -m sphinx -W -b html docs docs/_build/html`` is the documentation build; here it writes
-into a temporary directory, with ``TASKING_DOCS_QUICK=1`` so every gallery script takes its
-smallest variant. A broken cross-reference, a docstring numpydoc cannot parse, a page left out of
+into a temporary directory, on both cores (``-j 2``), with ``TASKING_DOCS_QUICK=1`` so every gallery
+script takes its smallest variant and the per-object reference pages skip the navigation sidebar
+(``docs/conf.py``). A broken cross-reference, a docstring numpydoc cannot parse, a page left out of
 every table of contents or a gallery script that raises is a warning, and ``-W`` makes it an error.
-It is the slowest test of the suite: about 95 s of CPU (4 min wall on the shared 2-core machine at load 6).
+It is the slowest test of the suite.
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ def test_sphinx_build_has_no_warning(tmp_path: Path) -> None:
             pytest.importorskip(name)
     env = {**os.environ, "TASKING_DOCS_QUICK": "1", "MPLBACKEND": "Agg"}
     out = str(tmp_path / "html")
-    argv = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html", "docs", out]
+    # -j 2: the read and write phases on both cores (pytest itself runs on one)
+    argv = [sys.executable, "-m", "sphinx", "-j", "2", "-W", "--keep-going", "-q", "-b", "html", "docs", out]
     res = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=1800)
     assert res.returncode == 0, res.stderr[-20000:]
     html = tmp_path / "html"
