@@ -8,14 +8,19 @@ applied by hand in a scratch copy of that commit.  The last three tests cover pu
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
 import numpy as np
 import pytest
 
+import tasking.allocation.modifiers as modifiers_module
 from tasking.allocation.allocators import Assignment
 from tasking.allocation.modifiers import ZERO_COST, instant_costs, instant_pipeline, modify_costs, violations
-from tasking.commands import Assign, CommandError, ExcludeSequence, Forbid, Prefer
+from tasking.commands import Assign, CommandError, ExcludeSequence, Forbid, Interrupt, Prefer
 from tasking.commands.recency import CommandLog
-from tasking.constraints import Precede
+from tasking.constraints import Constraint, Precede
 from tasking.instance import Instance, Robot, Task
 from tasking.plan import evaluate
 
@@ -205,3 +210,85 @@ def test_a_task_whose_free_robots_cannot_do_it_names_both_reasons() -> None:
         f"'{d.labels[0]}', '{d.labels[1]}' cannot all hold: "
         "the allowed robots are bound to other tasks or cannot do the task (infinite cost)",
     )
+
+
+# ---- the second run (commit fbc92ec, tasking/allocation/modifiers.py): the functions not run before
+
+
+def test_the_hall_violator_follows_every_robot_of_a_reached_task() -> None:
+    """t0 (r0 or r1) holds r0, t1 holds r1, t2 needs r0: all three conflict (_conflicts 18).
+
+    Reaching t0 through r0 (already seen), the search must go on to t0's other robot r1 and t1.
+    """
+    inf = np.inf
+    C = np.array([[1.0, inf, 1.0], [1.0, 1.0, inf]])
+    d = CommandLog(tuple(Assign(task=f"t{j}") for j in range(3))).resolve(line(2, 3))
+    mc = modify_costs(C, d)
+    assert mc.conflict_sets == ((0, 1, 2),)
+    assert mc.conflicts == (
+        f"'{d.labels[0]}', '{d.labels[1]}', '{d.labels[2]}' cannot all hold: "
+        "3 assigned tasks need their own robots, only 2 can take them",
+    )
+
+
+def test_a_repeated_conflict_does_not_hide_the_next_one() -> None:
+    """t0 and t1 both bind r0 alone, t2 and t3 both bind r1 alone (_conflicts 40).
+
+    Each pair of tasks blocks the other's robot, so t1 finds the same conflict as t0; the search
+    must go on to t2 and t3.
+    """
+    d = CommandLog(tuple(Assign(task=f"t{j}", robot=f"r{j // 2}") for j in range(4))).resolve(line(2, 4))
+    mc = modify_costs(np.ones((2, 4)), d)
+    assert mc.conflict_sets == ((0, 1), (2, 3))
+    assert len(mc.conflicts) == 2
+
+
+def test_non_numeric_costs_are_refused_by_name() -> None:
+    d = CommandLog(()).resolve(line(2, 3))
+    with pytest.raises(ValueError, match=r"^costs: must be a numeric \(n, m\) array$"):
+        modify_costs([["a", "b", "c"], ["d", "e", "f"]], d)  # _as_costs 7
+
+
+def test_a_soft_interrupt_of_factor_two_scales_its_row_in_any_block(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Factor exactly 2 (_scaled 26: ``s != 2.0``), one task column, blocks of 4 rows (_scaled 73)."""
+    inst = line(5, 1)
+    C = np.arange(1.0, 6.0).reshape(5, 1)
+    d = CommandLog((Interrupt(robot="r0", hard=False, factor=2.0),)).resolve(inst)
+    want = C.copy()
+    want[0] *= 2.0
+    np.testing.assert_array_equal(modify_costs(C, d).costs, want)
+    for block in (4, 1):  # 4 rows a block; each row its own block (r0's: no other special row)
+        monkeypatch.setattr(modifiers_module, "_BLOCK", block)
+        np.testing.assert_array_equal(modify_costs(C, d).costs, want)
+
+
+@dataclasses.dataclass(frozen=True)
+class _CheckOnly(Constraint):
+    """A user's constraint with a plan check only (no instant cost form)."""
+
+    kind: ClassVar[str] = "guard_check_only"
+
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        return []
+
+
+def test_a_constraint_without_a_cost_form_does_not_stop_the_next_ones() -> None:
+    """A Precede after a check-only constraint still makes its pairs impossible (_constraint_costs 22)."""
+    inst = line(2, 3)
+    alone = modify_costs(instant_costs(inst), CommandLog((Precede(before="t0", after="t1"),)).resolve(inst))
+    d = CommandLog((_CheckOnly(), Precede(before="t0", after="t1"))).resolve(inst)
+    mc = modify_costs(instant_costs(inst), d)
+    np.testing.assert_array_equal(mc.costs, alone.costs)
+    assert np.isinf(mc.costs[:, 1]).all()
+    assert mc.source.tolist() == [[-1, 1, -1], [-1, 1, -1]]
+
+
+def test_directives_without_an_instance_leave_out_the_constraint_costs() -> None:
+    """Constraint objects are measured against ``Directives.instance``; without it they add no cost.
+
+    (_constraint_costs 2 would call ``instant`` with no instance.)  This pins the present behaviour.
+    """
+    inst = line(2, 3)
+    d = CommandLog((Precede(before="t0", after="t1"),)).resolve(inst)
+    mc = modify_costs(instant_costs(inst), dataclasses.replace(d, instance=None))
+    np.testing.assert_array_equal(mc.costs, instant_costs(inst))
