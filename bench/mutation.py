@@ -106,6 +106,7 @@ PRESETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "tests/test_costs.py",
             "tests/test_guard_commands.py",
             "tests/test_guard_pipeline.py",
+            "tests/test_guard_recency.py",  # mission edits, breach messages, append, soft group/exclude
         ),
     ),
     "costs": (
