@@ -11,28 +11,14 @@ second level) with instantaneous greedy allocation.
 """
 # ruff: noqa: D205, D400  (sphinx-gallery's title block: a title line and its underline)
 
-import io
-import os
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
+from bench.experiments.gallery import QUICK, show
 from tasking import Planner
 from tasking.arena import render_arena
 from tasking.sim import load_scenario, run_sim
 
-QUICK = os.environ.get("TASKING_DOCS_QUICK", "") not in ("", "0")
 ROOT = next(p for p in (Path.cwd(), *Path.cwd().parents) if (p / "instances").is_dir())  # the repository
-
-
-def show(png: bytes, title: str) -> None:
-    """Put a rendered PNG on a figure of its own size (sphinx-gallery shows the figures)."""
-    img = plt.imread(io.BytesIO(png))
-    fig, ax = plt.subplots(figsize=(img.shape[1] / 100, img.shape[0] / 100), dpi=100)
-    ax.imshow(img)
-    ax.set_axis_off()
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
 
 
 # %%

@@ -16,14 +16,12 @@ setting (p = 5, 20 s per solve); ``TASKING_DOCS_QUICK=1`` (the docs test) p = 3 
 """
 # ruff: noqa: D205, D400  (sphinx-gallery's title block: a title line and its underline)
 
-import os
-
 import matplotlib.pyplot as plt
 
 from bench import incumbent_timeline
+from bench.experiments.gallery import QUICK
 from tasking import load_instance
 
-QUICK = os.environ.get("TASKING_DOCS_QUICK", "") not in ("", "0")
 horizon, limit = (3, 1.5) if QUICK else (5, 20.0)
 inst = load_instance(incumbent_timeline.ROOT / "instances" / "two_rooms.json")
 

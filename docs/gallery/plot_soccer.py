@@ -25,21 +25,10 @@ on the shipped kicks.
 import tempfile
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
 from bench import soccer_trend
 from bench.experiments import soccer_clearing
+from bench.experiments.gallery import show
 from tasking.scenarios.soccer import load_soccer, simulate
-
-
-def show(path: Path) -> None:
-    """Put the experiment's own PNG on a figure (sphinx-gallery shows the figures)."""
-    img = plt.imread(path)
-    fig, ax = plt.subplots(figsize=(img.shape[1] / 100, img.shape[0] / 100), dpi=100)
-    ax.imshow(img)
-    ax.set_axis_off()
-    fig.tight_layout()
-
 
 # %%
 # The trend of the match

@@ -14,25 +14,11 @@ This is ``bench/experiments/usar_greedy.py`` (full run over ten seeds in
 """
 # ruff: noqa: D205, D400  (sphinx-gallery's title block: a title line and its underline)
 
-import os
 import tempfile
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
 from bench.experiments import usar_greedy
-
-QUICK = os.environ.get("TASKING_DOCS_QUICK", "") not in ("", "0")
-
-
-def show(path: Path) -> None:
-    """Put the experiment's own PNG on a figure (sphinx-gallery shows the figures)."""
-    img = plt.imread(path)
-    fig, ax = plt.subplots(figsize=(img.shape[1] / 100, img.shape[0] / 100), dpi=100)
-    ax.imshow(img)
-    ax.set_axis_off()
-    fig.tight_layout()
-
+from bench.experiments.gallery import QUICK, show
 
 # %%
 # Run the missions
