@@ -26,6 +26,7 @@ from tasking.commands import (
     UnlockTask,
 )
 from tasking.commands.recency import CommandLog, MissionState
+from tasking.constraints import Precede
 from tasking.instance import Instance, Robot, Task, geometric_costs
 
 
@@ -247,6 +248,7 @@ def test_append_stamps_the_next_position_unless_stamped() -> None:
     empty = CommandLog(())
     first = empty.append(Forbid(robots=("r0",), tasks=("a",)))
     assert [c.stamp for c in first.commands] == [0]
+    assert first.append(Forbid(robots=("r1",), tasks=("a",))).commands[-1].stamp == 1  # after stamp 0
     log = CommandLog(
         (replace(Forbid(robots=("r0",), tasks=("a",)), stamp=4), Forbid(robots=("r1",), tasks=("b",)))
     )
@@ -299,6 +301,36 @@ def test_violations_name_each_broken_hard_command() -> None:
         f"{g} does not hold: no robot has 2 of the tasks",
     ]
     assert d.violations(base, {"r0": ("a", "c"), "r1": ("b",)}) == []  # b done at exactly 2.0
+    # the excluded move as a route's second move, not its first
+    assert d.violations(base, {"r0": ("a",), "r1": ("a", "b", "c")})[-2:] == [
+        f"r1 does b then c against {x}",
+        f"r1 does c against {f}",
+    ]
+    # no routes at all: every assignment and the group are broken
+    assert d.violations(base, {}) == [
+        f"{a} does not hold: a is not on an allowed robot",
+        f"{b} does not hold: b is not on an allowed robot",
+        f"{g} does not hold: no robot has 2 of the tasks",
+    ]
+
+
+def test_violations_schedule_with_the_constraints_precedences() -> None:
+    """b waits 5 after a (Precede with a lag), so it misses a deadline it would meet alone."""
+    base = geo()
+    log = CommandLog((Precede(before="a", after="b", lag=5.0), Assign(task="b", deadline=3.0)))
+    d = log.resolve(base)
+    lab = log.commands[1].label
+    got = d.violations(base, {"r0": ("a",), "r1": ("b",)})  # a done at 1, b at 2.0 alone, at 6.0 waiting
+    assert got == [f"'{lab}' does not hold: b completes at 6"]
+
+
+def test_a_deadline_met_within_the_tolerance_holds() -> None:
+    """b completes at 2.0; a deadline 1e-6 earlier still holds (``> deadline + 1e-6``, not ``>=``)."""
+    base = geo()
+    deadline = 2.0 - 1e-6
+    assert deadline + 1e-6 == 2.0  # exactly, in floating point
+    log = CommandLog((Assign(task="b", deadline=deadline),))
+    assert log.resolve(base).violations(base, {"r1": ("b",)}) == []
 
 
 def test_soft_group_and_exclude_become_move_factors_and_lapse_when_done() -> None:
@@ -316,6 +348,14 @@ def test_soft_group_and_exclude_become_move_factors_and_lapse_when_done() -> Non
         ([1, 1], [1, 0], [2, 1], 3.0),  # r1: b -> c, a -> b
     ]
     assert d.groups == () and d.exclusions == ()
+    # applied to the instance: each move a -> b of robot r costs its factor times more
+    want = np.asarray(base.costs).copy()
+    for r, a, b, fac in got:
+        for i, x, y in zip(r, a, b, strict=True):
+            want[i, x + 1, y] *= fac
+    applied = d.apply(base)
+    np.testing.assert_allclose(np.asarray(applied.costs), want)
+    np.testing.assert_array_equal(np.asarray(applied.times), np.asarray(base.times))  # times unscaled
     hard = CommandLog((ExcludeSequence(pairs=(("b", "c"), ("a", "b"))),)).resolve(base)
     (e,) = hard.exclusions
     assert (e.robots.tolist(), e.a.tolist(), e.b.tolist()) == ([0, 0, 1, 1], [1, 0, 1, 0], [2, 1, 2, 1])
