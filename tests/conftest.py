@@ -23,6 +23,23 @@ settings.register_profile(
     database=None,
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default"))
+MUTATION_MAX_EXAMPLES = 25
+
+
+def pytest_collection_modifyitems(items: list[Any]) -> None:
+    """Under the ``mutation`` profile only: cap the tests' own ``max_examples`` at 25 as well.
+
+    A surviving mutant runs every example of every test that reaches it; a test's explicit
+    ``@settings(max_examples=300)`` would otherwise override the profile.  No effect otherwise.
+    """
+    if os.environ.get("HYPOTHESIS_PROFILE") != "mutation":
+        return
+    for item in items:
+        fn = getattr(item, "obj", None)
+        own = getattr(fn, "_hypothesis_internal_use_settings", None)
+        if own is not None and own.max_examples > MUTATION_MAX_EXAMPLES:
+            fn._hypothesis_internal_use_settings = settings(own, max_examples=MUTATION_MAX_EXAMPLES)  # type: ignore[union-attr]
+
 
 _HERE = str(Path(__file__).resolve().parent)
 if _HERE not in sys.path:
