@@ -15,7 +15,7 @@ import importlib.util
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -350,3 +350,47 @@ def test_the_circuit_model_refuses_an_index_out_of_range(robot: int, task: int) 
                 req,
                 said,
             )
+
+
+SOFT_KINDS = ("same_robot", "different_robots", "precede", "route_cost", "route_time")
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_soft_constraint_kinds_price_their_violation(method: str, seed: int) -> None:
+    """Each constraint kind of `test_guard_formulations.py`, soft: the slack rows of its requirement.
+
+    The optimum must be that of ``objective + penalty * violation`` over every plan (the kind's own
+    `violation`, from `tasking.constraints`, not from the model); a cheap penalty breaks the rule,
+    a dear one keeps it.  `plan.objective` excludes the penalty.
+    """
+    from test_guard_formulations import _binding
+
+    inst = instance(seed)
+    plans = list(all_routes(inst))
+    broken = 0
+    for name, cmd, _ok, _prec in _binding(inst):
+        if name not in SOFT_KINDS:
+            continue
+        for penalty in (0.3, 300.0):
+            soft: Any = replace(cmd, hard=False, penalty=penalty)  # type: ignore[call-arg]
+            prec = soft.schedule_precedences(inst)
+            best = math.inf
+            for rs in plans:
+                ev = evaluate(inst, rs, precedences=prec)
+                if not ev.violations:
+                    best = min(best, ev.objective + penalty * soft.violation(inst, rs, ev))
+            plan = solve(inst, commands=[soft], method=method)
+            assert plan.method == method and plan.reason == "named by the caller", (name, plan.reason)
+            lagged = method == "circuit/cpsat" and name == "precede"
+            # known defect (test_guard_formulations.py): with a lag, circuit/cpsat reports CP-SAT's
+            # scaled objective, so its status is 'feasible' and its objective is off by ~5e-4
+            assert plan.status is Status.OPTIMAL or lagged, (name, plan.status, plan.message)
+            routes = {r: tuple(ts) for r, ts in plan.routes.items()}
+            ev = evaluate(inst, routes, precedences=prec)
+            price = penalty * soft.violation(inst, routes, ev)
+            assert ev.objective + price == pytest.approx(best, abs=1e-5), (name, penalty, routes)
+            if not lagged:
+                assert plan.objective == pytest.approx(ev.objective, abs=1e-5), (name, penalty)
+            broken += price > 0
+    assert broken >= 3  # cheap penalties do get paid
