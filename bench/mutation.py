@@ -14,8 +14,8 @@ command, the wall time, the counts per outcome and every mutant not killed with 
 ``bench/results/mutation.md``).  It is a maintained report, not a CI gate: the exit code is 0
 whenever mutmut ran.
 
-mutmut runs with ``HYPOTHESIS_PROFILE=mutation`` (the profile of ``tests/conftest.py``: 25 examples
-where a test does not set its own number, derandomized, no database, no deadline and no shrinking),
+mutmut runs with ``HYPOTHESIS_PROFILE=mutation`` (the profile of ``tests/conftest.py``: at most 25
+examples, also where a test sets its own number, derandomized, no database, no deadline and no shrinking),
 so a killed mutant costs its first failing example rather than a shrunk one (30-137 s each before).
 ``--only PATTERN ...`` passes mutant-name patterns to ``mutmut run`` (``fnmatch``, e.g.
 ``'tasking.allocation.modifiers.x__scaled__mutmut_*'``): only those mutants are run, the others are
