@@ -96,6 +96,7 @@ PRESETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "tests/test_guard_formulations.py",
             "tests/test_guard_commands.py",
             "tests/test_guard_requirements.py",
+            "tests/test_guard_exact.py",  # timed instances (estimates, waits, X4), encode
         ),
     ),
     "command_log": (
