@@ -172,12 +172,15 @@ def test_a_command_that_is_not_a_mission_edit_is_refused() -> None:
 
 
 def test_modify_locks_accumulate_and_none_deadline_means_none() -> None:
-    st = MissionState(geo(), locks={"c": frozenset({"revenue"})})
+    st = MissionState(geo(), locks={"c": frozenset({"revenue"})}, deleted=frozenset({"x"}))
     st = st.apply(ModifyTask(task="b", set={"t_max": 12.0}))
-    st = st.apply(ModifyTask(task="b", set={"revenue": 3.0, "t_max": None}))
+    st = st.apply(ModifyTask(task="b", set={"revenue": 3.0}))
+    assert st.locks == {"b": frozenset({"t_max", "revenue"}), "c": frozenset({"revenue"})}
+    st = st.apply(ModifyTask(task="b", set={"t_max": None}))
     b = st.instance.tasks[1]
     assert b.t_max == math.inf and b.revenue == 3.0
     assert st.locks == {"b": frozenset({"t_max", "revenue"}), "c": frozenset({"revenue"})}
+    assert st.deleted == frozenset({"x"})
     # geometry untouched: neither location nor service time changed
     np.testing.assert_array_equal(np.asarray(st.instance.costs), np.asarray(geo().costs))
 
@@ -214,10 +217,11 @@ def test_geometry_needs_every_location() -> None:
 
 def test_a_bad_value_names_the_edit() -> None:
     msg = _error(MissionState(geo()), ModifyTask(task="b", set={"t_min": 50.0, "t_max": 10.0}))
-    assert msg.startswith("'modify task b: t_min=50.0, t_max=10.0': ")
+    assert msg == "'modify task b: t_min=50.0, t_max=10.0': task b.t_min: t_min 50 exceeds t_max 10"
     st = MissionState(geo())
-    with pytest.raises(CommandError, match=r"^'robot update of b': "):
+    with pytest.raises(CommandError) as exc:
         st.robot_update("b", {"revenue": -1.0})
+    assert str(exc.value) == "'robot update of b': task b.revenue: must be >= 0, got -1"
 
 
 def test_unlock_some_or_all_fields() -> None:
@@ -229,6 +233,8 @@ def test_unlock_some_or_all_fields() -> None:
     assert some.instance is st.instance and some.deleted == st.deleted
     every = st.apply(UnlockTask(task="b"))
     assert every.locks == {"b": frozenset(), "c": frozenset({"t_max"})}
+    none = st.apply(UnlockTask(task="a", fields=("t_max",)))  # a task without locks
+    assert none.locks["a"] == frozenset()
 
 
 def test_a_robot_update_of_locked_fields_only_changes_nothing() -> None:
@@ -372,3 +378,22 @@ def test_soft_group_and_exclude_become_move_factors_and_lapse_when_done() -> Non
     )
     (kept,) = done.exclusions  # the second exclusion keeps its live pair b -> c
     assert (kept.a.tolist(), kept.b.tolist()) == ([0, 0], [1, 1])
+
+
+def test_an_exclusion_naming_an_unknown_robot_or_task_is_named() -> None:
+    base = geo()
+    bad_robot = ExcludeSequence(pairs=(("a", "b"),), robots=("zz",))
+    with pytest.raises(CommandError) as exc:
+        CommandLog((bad_robot,)).resolve(base)
+    assert str(exc.value) == "'#0 exclude a->b': unknown robot 'zz'"
+    with pytest.raises(CommandError) as exc:
+        CommandLog((Forbid(robots=("r0",), tasks=("a",)), ExcludeSequence(pairs=(("zz", "b"),)))).resolve(
+            base
+        )
+    assert str(exc.value) == "'#1 exclude zz->b': unknown task 'zz'"
+
+
+def test_precedences_default_to_the_resolved_instance() -> None:
+    base = geo()
+    d = CommandLog((Precede(before="a", after="b", lag=5.0),)).resolve(base)
+    assert d.precedences() == d.precedences(base) == (("a", "b", 5.0),)
