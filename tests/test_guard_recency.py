@@ -9,7 +9,9 @@ new instance, the locks, the exact error text.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar
 
 import numpy as np
 import pytest
@@ -26,7 +28,7 @@ from tasking.commands import (
     UnlockTask,
 )
 from tasking.commands.recency import CommandLog, MissionState
-from tasking.constraints import Precede
+from tasking.constraints import Constraint, Precede
 from tasking.instance import Instance, Robot, Task, geometric_costs
 
 
@@ -397,3 +399,24 @@ def test_precedences_default_to_the_resolved_instance() -> None:
     base = geo()
     d = CommandLog((Precede(before="a", after="b", lag=5.0),)).resolve(base)
     assert d.precedences() == d.precedences(base) == (("a", "b", 5.0),)
+
+
+@dataclass(frozen=True)
+class _FirstTwo(Constraint):
+    """A user's constraint whose precedence depends on the instance: its second task waits for its first."""
+
+    kind: ClassVar[str] = "guard_first_two"
+
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        return []
+
+    def schedule_precedences(self, instance: Instance) -> tuple[tuple[str, str, float], ...]:
+        return ((instance.tasks[0].id, instance.tasks[1].id, 1.0),)
+
+
+def test_precedences_are_asked_of_the_instance_given() -> None:
+    base = geo()
+    d = CommandLog((_FirstTwo(),)).resolve(base)
+    assert d.precedences() == (("a", "b", 1.0),)  # the resolved instance
+    other = Instance(robots=base.robots, tasks=(base.tasks[2], *base.tasks[:2]), horizon=2)
+    assert d.precedences(other) == (("c", "a", 1.0),)
