@@ -25,6 +25,7 @@ from tasking.commands import (
     Forbid,
     Group,
     ModifyTask,
+    Prefer,
     UnlockTask,
 )
 from tasking.commands.recency import CommandLog, MissionState
@@ -420,3 +421,37 @@ def test_precedences_are_asked_of_the_instance_given() -> None:
     assert d.precedences() == (("a", "b", 1.0),)  # the resolved instance
     other = Instance(robots=base.robots, tasks=(base.tasks[2], *base.tasks[:2]), horizon=2)
     assert d.precedences(other) == (("c", "a", 1.0),)
+
+
+def test_apply_scales_by_the_cost_factors_and_moves_the_soft_deadlines() -> None:
+    """A soft preference scales every move into its task; a soft deadline lowers t_max (and t_min)."""
+    base = geo()
+    late = replace(base, tasks=(base.tasks[0], replace(base.tasks[1], t_min=4.0, t_max=9.0), base.tasks[2]))
+    d = CommandLog(
+        (
+            Prefer(robots=("r1",), tasks=("c",), factor=0.5),
+            Assign(task="b", deadline=1.5, hard=False, factor=0.8),
+        )
+    ).resolve(late)
+    applied = d.apply(late)
+    want = np.asarray(late.costs) * d.cost_factor[:, None, :]
+    np.testing.assert_allclose(np.asarray(applied.costs), want)
+    assert np.asarray(applied.costs)[1, 0, 2] == pytest.approx(0.5 * np.asarray(late.costs)[1, 0, 2])
+    b = applied.tasks[1]
+    assert (b.t_min, b.t_max) == (1.5, 1.5)  # both capped by the soft deadline
+    assert applied.tasks[0] == late.tasks[0] and applied.tasks[2] == late.tasks[2]
+    np.testing.assert_array_equal(np.asarray(applied.times), np.asarray(late.times))
+
+
+def test_requirements_carry_the_forbidden_pairs_and_excluded_moves() -> None:
+    from formulations.requirements import ExcludeReq, ForbidReq
+
+    base = geo()
+    log = CommandLog(
+        (Forbid(robots=("r0",), tasks=("a", "b")), ExcludeSequence(pairs=(("a", "b"),), robots=("r1",)))
+    )
+    forbid, exclude = log.resolve(base).requirements()
+    assert isinstance(forbid, ForbidReq) and isinstance(exclude, ExcludeReq)
+    assert forbid.label == log.commands[0].label and exclude.label == log.commands[1].label
+    assert (forbid.robots.tolist(), forbid.tasks.tolist()) == ([0, 0], [0, 1])
+    assert (exclude.robots.tolist(), exclude.a.tolist(), exclude.b.tolist()) == ([1], [0], [1])
