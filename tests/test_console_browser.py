@@ -169,18 +169,27 @@ def test_console_in_chromium(console: Console, tmp_path: Path) -> None:
             page.wait_for_function("() => window.__console.connected && window.__console.events.size > 0")
 
             # a task planned for a robot but not yet started: pause, forbid it from the task list
-            page.wait_for_function(
-                "() => { const s = window.__console.state;"
-                " return s && s.robots.some(r => r.route.length >= 2); }"
-            )
-            _ack_errors(page)
-            page.click("#btn-pause")
-            page.wait_for_function("() => window.__console.state.mission.status === 'paused'")
-            robot, task, replans = page.evaluate(
-                "() => { const s = window.__console.state;"
-                " const r = s.robots.find(r => r.route.length >= 2);"
-                " return [r.id, r.route[r.route.length - 1], s.mission.replans.length]; }"
-            )
+            # (the mission runs on while the pause is on its way: a robot may have started that task
+            # by then, so look again once paused, and resume to wait for another if none is left)
+            for _ in range(20):
+                page.wait_for_function(
+                    "() => { const s = window.__console.state;"
+                    " return s && s.robots.some(r => r.route.length >= 2); }"
+                )
+                _ack_errors(page)
+                page.click("#btn-pause")
+                page.wait_for_function("() => window.__console.state.mission.status === 'paused'")
+                found = page.evaluate(
+                    "() => { const s = window.__console.state;"
+                    " const r = s.robots.find(r => r.route.length >= 2);"
+                    " return r ? [r.id, r.route[r.route.length - 1], s.mission.replans.length] : null; }"
+                )
+                if found is not None:
+                    break
+                page.click("#btn-resume")
+                page.wait_for_function("() => window.__console.state.mission.status === 'running'")
+            assert found is not None, "no robot kept a planned, unstarted task long enough to be paused"
+            robot, task, replans = found
             _ack_errors(page)
             page.click(f"#tasks [data-task-row='{task}'] button[data-action=forbid][data-robot='{robot}']")
             page.wait_for_selector("#commands [data-command-id]")
