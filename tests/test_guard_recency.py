@@ -24,8 +24,10 @@ from tasking.commands import (
     ExcludeSequence,
     Forbid,
     Group,
+    Interrupt,
     ModifyTask,
     Prefer,
+    Resume,
     UnlockTask,
 )
 from tasking.commands.recency import CommandLog, MissionState
@@ -455,3 +457,37 @@ def test_requirements_carry_the_forbidden_pairs_and_excluded_moves() -> None:
     assert forbid.label == log.commands[0].label and exclude.label == log.commands[1].label
     assert (forbid.robots.tolist(), forbid.tasks.tolist()) == ([0, 0], [0, 1])
     assert (exclude.robots.tolist(), exclude.a.tolist(), exclude.b.tolist()) == ([1], [0], [1])
+
+
+@pytest.mark.parametrize(
+    ("cmd", "message"),
+    [
+        (Forbid(robots=("zz",), tasks=("a",)), "unknown robot 'zz'"),
+        (Forbid(robots=("r0",), tasks=("zz",)), "unknown task 'zz'"),
+        (Prefer(robots=("r0",), task_types=("cargo",), factor=2.0), "no task has type 'cargo'"),
+        (Interrupt(robot="zz"), "unknown robot 'zz'"),
+        (Resume(robot="zz"), "unknown robot 'zz'"),
+        (Assign(task="a", robot="zz"), "unknown robot 'zz'"),
+    ],
+)
+def test_an_unknown_id_is_named_with_the_command(cmd: Any, message: str) -> None:
+    log = CommandLog((Prefer(robots=("r0",), tasks=("a",), factor=2.0), cmd))
+    with pytest.raises(CommandError) as exc:
+        log.resolve(geo())
+    assert str(exc.value) == f"'{log.commands[1].label}': {message}"
+
+
+def test_requirements_of_constraint_objects_need_an_instance() -> None:
+    from formulations.requirements import PrecedeReq
+
+    base = geo()
+    log = CommandLog((Precede(before="a", after="b", lag=2.0), _FirstTwo()))  # _FirstTwo: no model form
+    d = log.resolve(base)
+    for reqs in (d.requirements(), d.requirements(base)):
+        assert [type(r) for r in reqs] == [PrecedeReq]
+        p: Any = reqs[0]
+        assert (p.label, p.before, p.after, p.lag) == (log.commands[0].label, 0, 1, 2.0)
+    with pytest.raises(ValueError, match=r"^these directives hold constraint objects: pass the instance$"):
+        replace(d, instance=None).requirements()
+    forbid: Any = CommandLog((Forbid(robots=("r0",), tasks=("a", "b")),)).resolve(base).requirements()[0]
+    assert forbid.robots.dtype == np.int64 and forbid.tasks.dtype == np.int64
