@@ -45,14 +45,17 @@ Algorithm (all in arrays; :func:`solve_routes`)
    ignores the masks, a few labels per node) run first; an *exact* round
    (dominance only between equal masks, pruned by the completion bound
    below) ends the loop: when it finds no negative route the LP value
-   :math:`z_{LP}` is a proven lower bound.
+   :math:`z_{LP}` is a proven lower bound.  Before that, every LP round can
+   give the Lagrangian bound (L3) below, from the completion bounds at the
+   robots' starts: the best of them is the proven bound of a stop inside
+   column generation.
 2. **Completion bound** :math:`G_r(a, k)`: a lower bound on the reduced cost
    of at most ``r`` more tasks from node ``a`` starting in time bucket ``k``,
    by dynamic programming over (tasks left, node, time bucket) with
-   revisits allowed (no masks) but moves ``b -> b`` excluded; each step's
-   idle is bounded with the bucket's end, its lateness with its start.  A
-   label with :math:`c + G < \mu_i` can still be extended into a negative
-   route; the others are dropped.
+   revisits allowed (no masks) but moves ``b -> b`` and 2-cycles ``a -> b
+   -> a`` excluded (L5); each step's idle is bounded with the bucket's end,
+   its lateness with its start.  A label with :math:`c + G < \mu_i` can
+   still be extended into a negative route; the others are dropped.
 3. **Upper bound**: the best of the initial routes and the restricted master
    solved as a MIP over the generated columns (``scipy.optimize.milp``).
 4. **Route enumeration** (Baldacci, Christofides and Mingozzi 2008): every
@@ -114,6 +117,80 @@ never part of a MIP.  With no feasible plan known, every route is
 enumerated (gap :math:`\infty`) and an infeasible MIP over them proves the
 rules infeasible.
 
+Lagrangian bound (at any LP round)
+----------------------------------
+The master in full (over every route, not only the generated ones): rows
+(T) :math:`\sum_r a_{rb} \lambda_r + [b \text{ required}]\, e_b \le 1`
+(``= 1`` for a required task, :math:`e_b` its artificial column), (R)
+:math:`\sum_{r \in R_i} \lambda_r \le 1`, (C3) :math:`\sum_r h_{rJ}
+\lambda_r \le 1`, (C4) :math:`\sum_{r \in R_i} |r \cap J| \lambda_r - |J| g_{Ji}
+- s_{Ji} \le 0` and :math:`\sum_i g_{Ji} \le 1`, with duals :math:`\pi_b`
+(free on an equality row, else :math:`\le 0`), :math:`\mu_i, \sigma_J,
+\rho_{Ji}, \tau_J \le 0`.  Let ``y`` be every dual but :math:`\mu`, ``b``
+the right-hand sides, and for a route of robot ``i``
+
+.. math::
+
+    \tilde c_r = c_r - \sum_b \pi_b a_{rb} - \sum_J \sigma_J h_{rJ}
+                 - \sum_J \rho_{Ji} |r \cap J| = \bar c_r + \mu_i ,
+    \qquad (L1)
+
+and :math:`d_f` the reduced cost of a fixed column (:math:`g_{Ji}`:
+:math:`|J| \rho_{Ji} - \tau_J`; :math:`s_{Ji}`: :math:`w + \rho_{Ji}`).
+Every plan is a 0/1 choice of at most one route per robot with its cheapest
+fixed columns (:math:`g_{Ji} \in \{0, 1\}`, :math:`0 \le s_{Ji} \le |J|`,
+artificial columns 0: its value is the set-partitioning value, at most its
+objective).  It meets every row (T), (C3), (C4), so each row's slack times
+its dual is :math:`\le 0` (0 on equality rows), and its value is at least
+
+.. math::
+
+    \sum_r c_r \lambda_r + \sum_f c_f x_f - y^\top (A \lambda + B x - b)
+    = y^\top b + \sum_i \sum_{r \in R_i} \tilde c_r \lambda_r + \sum_f d_f x_f .
+    \qquad (L2)
+
+With at most one route per robot, :math:`\sum_{r \in R_i} \tilde c_r
+\lambda_r \ge \min(0, \min_{r \in R_i} \tilde c_r) \ge L_i`, and with
+:math:`U_f` the fixed columns' plan bounds above (1, :math:`|J|`, 0),
+
+.. math::
+
+    LB(y) = \sum_{\text{rows} \ne (R)} y\, b + \sum_i L_i + \sum_f U_f \min(0, d_f)
+    \;\le\; z^* .  \qquad (L3)
+
+It holds for *any* ``y`` with the rows' signs (optimal duals or not;
+artificial columns never enter, being 0 in a plan).  At the restricted
+master's optimum, :math:`y^\top b + \sum_i \mu_i = z_{RMP}` and every
+:math:`d_f \ge 0`, so :math:`LB = z_{RMP} + \sum_i (L_i - \mu_i)`, the
+Farley (Lagrangian) bound: with exact :math:`L_i` it is :math:`z_{RMP} +
+\sum_i \min(-\mu_i, \min_r \bar c_r) \ge z_{RMP} + \sum_i \min(0, \min_r
+\bar c_r)`, and :math:`z_{LP}` once no route prices out.  The per-robot bound
+is the completion bound at the robot's start (node 0, the bucket of
+:math:`t_{now}`, ``p`` tasks),
+
+.. math::
+
+    L_i = G^i_p(0, 0) \le \min(0, \min_{r \in R_i} \tilde c_r) ,  \qquad (L4)
+
+since :math:`G` minimises, with the profits :math:`\text{revenue}_b + \pi_b
++ \sum_J \rho_{Ji} [b \in J]` of the pricing, over a superset of robot
+``i``'s routes (the empty one included) a cost that drops only terms
+:math:`\ge 0` of :math:`\tilde c_r` (the (C3) charges :math:`-\sigma_J`, the
+soft (C5) and (C6) penalties) and bounds idle and lateness from below.
+(L5) 2-cycles: per (tasks left, node, bucket) the DP keeps its best value, its
+first task and the best value over other first tasks; a move ``a -> b``
+continues from ``b`` with the latter when ``b``'s best first task is ``a``.
+An elementary route has no 2-cycle, so it stays in the relaxed set.
+
+The bound is computed after every LP round of the exact rounds (their
+completion bounds are needed anyway) and, in the heuristic rounds, while
+it has taken at most ``_BOUND_SHARE`` of the time so far and the next one
+fits before the time limit (always after the first LP).  The best over the
+rounds is kept: a stop inside column generation reports it, and after it
+the bound is the larger of it and :math:`z_{LP}`.  No bound above the
+incumbent's objective is reported (an assertion; within 1e-6 relative it
+is rounding, capped at the objective).
+
 Dominance with rules (equal masks, so every mask-dependent charge and test
 of (C3)-(C5) is the same for both labels, and the same length, so (C2)'s
 position test too): label 1 dominates label 2 when :math:`t_1 \le t_2`,
@@ -165,6 +242,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 Routes = list[list[int]]
+Bounds = tuple[FloatArray, float, float]  # a completion bound G[r, a, k], its buckets' origin and width
 
 _EPS = 1e-7
 _LIMIT_TOL = 1e-6  # the tolerance of the constraint checks (a limit met within it holds)
@@ -176,6 +254,7 @@ _PRESOLVE_COLUMNS = 10_000  # HiGHS presolve for MIPs up to this many columns (s
 _FIRST_MIP_S = 10.0  # at most this long for the first MIP over the enumerated routes
 _PAIR_CHUNK = 2_000_000  # label pairs compared at once by the three-criteria dominance
 _MAX_CUTS = 2_000  # most plans the final MIP cuts off (estimates) before it stops unproven
+_BOUND_SHARE = 0.1  # most share of the time the Lagrangian bound may take in the heuristic rounds
 
 
 @dataclass(frozen=True)
@@ -191,15 +270,18 @@ class RoutesResult:
         including the estimated lateness of unscheduled tasks) plus the soft
         rules' penalties.
     bound : float or None
-        Proven lower bound on the optimum (``None`` when column generation
-        did not finish).
+        Proven lower bound on the optimum: the Lagrangian bound (L3) when
+        column generation stopped before proving :math:`z_{LP}` (``None``
+        only before the first LP), never above ``objective``.
     proven : bool
         ``objective`` is optimal (within 1e-9 relative).
     lp_bound : float or None
         :math:`z_{LP}`, the LP value once column generation proved it.
     stats : dict
         Counts and seconds per phase (``columns``, ``iterations``,
-        ``enumerated``, ``cg_s``, ``enum_s``, ``mip_s``, ``stopped``).
+        ``enumerated``, ``cg_s``, ``enum_s``, ``mip_s``, ``stopped``), the
+        best Lagrangian bound ``lagrangian`` and ``bound_s``, the seconds its
+        completion bounds took in the heuristic rounds.
     feasible : bool
         False when the hard route rules cannot all hold (then ``proven``,
         empty routes, ``objective`` and ``bound`` ``inf``).
@@ -628,6 +710,8 @@ class _Robot:
         lo = d.t_now + width * np.arange(nb)
         hi = lo + width
         hi[-1] = np.inf
+        if m == 0:  # no task: only the empty route
+            return np.zeros((p + 1, 1, nb)), float(d.t_now), width
         arr_lo = lo[None, :, None] + self.E[:, None, :]  # (m + 1, nb, m)
         arr_hi = hi[None, :, None] + self.E[:, None, :]
         with np.errstate(invalid="ignore"):
@@ -645,11 +729,28 @@ class _Robot:
         k0 = np.clip(k0, 0, nb - 1).astype(np.int64)
         k1 = np.minimum(k0 + 1, nb - 1)
         heads = np.broadcast_to(np.arange(1, m + 1)[None, None, :], k0.shape)
+        # (L5) no 2-cycles: per state the best value G, its first task (-1: stop there) and the best
+        # value G2 over paths whose first task is another; a move a -> b continues from b with G when
+        # b's best first task is not a, else with G2
+        me = (np.arange(m + 1, dtype=np.int64) - 1)[:, None, None]  # the task at node a (-1: the start)
         G = np.zeros((p + 1, m + 1, nb))
+        G2 = np.zeros((m + 1, nb))
+        first = np.full((m + 1, nb), -1, dtype=np.int64)
         for r in range(1, p + 1):
             prev = G[r - 1]
-            nxt = np.minimum(prev[heads, k0], prev[heads, k1])
-            G[r] = np.minimum(0.0, np.min(step + nxt, axis=2, initial=0.0))
+            nxt = np.minimum(
+                np.where(first[heads, k0] == me, G2[heads, k0], prev[heads, k0]),
+                np.where(first[heads, k1] == me, G2[heads, k1], prev[heads, k1]),
+            )
+            cand = step + nxt  # (node a, bucket, next task b)
+            b1 = np.argmin(cand, axis=2)[..., None]
+            c1 = np.take_along_axis(cand, b1, axis=2)[..., 0]
+            np.put_along_axis(cand, b1, np.inf, axis=2)
+            c2 = np.min(cand, axis=2)
+            stop = ~(c1 < 0.0)  # stopping (0) is the best: every first task is allowed after it
+            G[r] = np.minimum(0.0, c1)
+            first = np.where(stop, -1, b1[..., 0])
+            G2 = np.where(stop, G[r], np.minimum(0.0, c2))
         return G, float(d.t_now), width
 
     def label(
@@ -893,15 +994,22 @@ class _Master:
         self.eq[:m] = rules.mandatory
         # fixed columns: (rows, values, cost, integer, artificial)
         fixed: list[tuple[IntArray, FloatArray, float, bool, bool]] = []
+        # the most each fixed column takes in a plan's cheapest completion (C4: g_i <= 1, s_i <= |J|;
+        # artificial columns 0): the Lagrangian bound (L3) charges min(0, reduced cost) times it
+        plan_upper: list[float] = []
         for k, (_mask, size, w) in enumerate(rules.same_soft):
             r0 = self.soft_row0 + (n + 1) * k
             for i in range(n):  # g_i: -|J| in robot i's row, 1 in the sum row
                 fixed.append((np.array([r0 + i, r0 + n]), np.array([-float(size), 1.0]), 0.0, True, False))
+                plan_upper.append(1.0)
             for i in range(n):  # s_i
                 fixed.append((np.array([r0 + i]), np.array([-1.0]), w, False, False))
+                plan_upper.append(float(size))
         for j in np.flatnonzero(rules.mandatory).tolist():
             fixed.append((np.array([j]), np.array([1.0]), artificial_cost, False, True))
+            plan_upper.append(0.0)
         self.fixed = fixed
+        self.plan_upper = plan_upper
 
     def coefficients(self, robot: int, route: Sequence[int]) -> tuple[IntArray, FloatArray]:
         """Rows and values of a route column."""
@@ -982,6 +1090,28 @@ class _Master:
         if eq.size:
             duals[eq] = np.asarray(res.eqlin.marginals, dtype=np.float64)
         return float(res.fun), duals
+
+    def lagrangian_bound(self, duals: FloatArray, least: Sequence[float]) -> float:
+        r"""The Lagrangian bound (L3) of the module docstring for these row duals.
+
+        ``duals`` need not be optimal: any values with the signs of the rows (``<= 0`` on inequality
+        rows, free on equality rows) give a valid bound.  ``least[i]`` is a lower bound on
+        :math:`\min(0, \min_{r \in R_i} \tilde c_r)`, the reduced cost without :math:`\mu_i` of
+        robot ``i``'s best route or the empty one (the completion bound at its start, (L4)).
+        """
+        assert len(least) == self.n
+        le = ~self.eq
+        if np.any(duals[le] > 0.0):
+            raise ValueError("duals of inequality rows must be <= 0")
+        rhs = self._rhs()
+        robot_rows = np.zeros(self.num_rows, dtype=bool)
+        robot_rows[self.m : self.m + self.n] = True
+        total = float(duals[~robot_rows] @ rhs[~robot_rows])  # (L3): the rows other than (R)
+        total += float(np.minimum(0.0, np.asarray(least, dtype=np.float64)).sum())
+        for (rows, vals, cost, _integer, _artificial), upper in zip(self.fixed, self.plan_upper, strict=True):
+            if upper > 0.0:
+                total += upper * min(0.0, cost - float(duals[rows] @ vals))
+        return total
 
     def _rhs(self) -> FloatArray:
         rhs = np.ones(self.num_rows)
@@ -1207,6 +1337,7 @@ def solve_routes(
     best_obj = value(start)
     bound: float | None = None
     lp_bound: float | None = None
+    lagrangian: float | None = None  # the best Lagrangian bound (L3) so far
 
     def result(proven: bool, feasible: bool = True) -> RoutesResult:
         stats["columns"] = len(master.cost)
@@ -1214,7 +1345,12 @@ def solve_routes(
             return RoutesResult(
                 [[] for _ in range(n)], math.inf, math.inf, True, lp_bound, dict(stats), False
             )
-        return RoutesResult(best_routes, best_obj, bound, proven, lp_bound, dict(stats))
+        out = bound
+        if out is not None and math.isfinite(best_obj):
+            # a lower bound above a feasible plan's objective would be a bug, not rounding
+            assert out <= best_obj + 1e-6 * max(1.0, abs(best_obj)), (out, best_obj)
+            out = min(out, best_obj)
+        return RoutesResult(best_routes, best_obj, out, proven, lp_bound, dict(stats))
 
     def consider(routes: Routes) -> float:
         """Keep ``routes`` if better; returns the incumbent's objective."""
@@ -1243,7 +1379,23 @@ def solve_routes(
     def priced(duals: FloatArray) -> list[tuple[FloatArray, float, list[tuple[int, float]]]]:
         return [master.pricing(duals, i, data.revenue) for i in range(n)]
 
-    # 1. column generation: heuristic rounds, then exact rounds until none is negative
+    bound_s = bound_last = 0.0  # seconds on completion bounds outside the exact rounds, and the last's
+
+    def completion_bounds(
+        duals: FloatArray, per: list[tuple[FloatArray, float, list[tuple[int, float]]]]
+    ) -> list[Bounds]:
+        """Every robot's completion bound under these duals; the Lagrangian bound (L3) recorded."""
+        nonlocal lagrangian
+        out = [rb.completion_bound(per[i][0]) for i, rb in enumerate(robots)]
+        lag = master.lagrangian_bound(duals, [float(G[data.horizon, 0, 0]) for G, _, _ in out])
+        if lagrangian is None or lag > lagrangian:
+            lagrangian = lag
+        stats["lagrangian"] = lagrangian
+        return out
+
+    # 1. column generation: heuristic rounds, then exact rounds until none is negative; the
+    # Lagrangian bound after each LP (in the heuristic rounds while it takes at most
+    # _BOUND_SHARE of the time so far), so a stop before the LP is proven still has a bound
     modes = [*(("heuristic", k) for k in _HEURISTIC_KEEP), ("exact", 0)]
     level = 0
     try:
@@ -1253,9 +1405,19 @@ def solve_routes(
             per = priced(duals)
             mode, keep = modes[level]
             added = 0
-            bounds = [
-                rb.completion_bound(per[i][0]) if mode == "exact" else None for i, rb in enumerate(robots)
-            ]
+            bounds: list[Bounds | None]
+            if mode == "exact":
+                bounds = list(completion_bounds(duals, per))
+            elif lagrangian is None or (
+                bound_s <= _BOUND_SHARE * ((now := clock()) - t0) and now + bound_last < deadline
+            ):
+                tb = clock()
+                completion_bounds(duals, per)
+                bound_last = clock() - tb
+                bound_s += bound_last
+                bounds = [None] * n
+            else:
+                bounds = [None] * n
             for i, rb in enumerate(robots):
                 prof, mu, touch = per[i]
                 routes, costs = rb.label(
@@ -1279,8 +1441,13 @@ def solve_routes(
     except _BudgetError as stop:
         stats["stopped"] = f"column generation: {stop}"
         stats["cg_s"] = clock() - t0
+        stats["bound_s"] = bound_s
+        bound = lagrangian
         return result(False)
-    lp_bound = bound = z
+    lp_bound = z
+    proven_bound = z if lagrangian is None else max(z, lagrangian)
+    bound = proven_bound
+    stats["bound_s"] = bound_s
     stats["cg_s"] = clock() - t0
 
     # 2. an upper bound from the generated columns
@@ -1362,5 +1529,6 @@ def solve_routes(
                     "final MIP: cut limit" if len(cuts) >= _MAX_CUTS else "final MIP: time limit"
                 )
                 return result(False)
-            bound = max(z, min(got[1], best_obj))  # the incumbent's columns are in the MIP (or cut as worse)
+            # the incumbent's columns are in the MIP (or cut as worse)
+            bound = max(proven_bound, min(got[1], best_obj))
     return result(best_obj <= bound + 1e-9 * max(1.0, abs(bound)))

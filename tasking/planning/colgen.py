@@ -171,8 +171,10 @@ def colgen_plan(
     -------
     Plan
         Status ``OPTIMAL`` with the proven optimum as bound, ``FEASIBLE``
-        with the best plan and the best proven bound (``nan`` when column
-        generation did not finish), or ``INFEASIBLE`` (empty routes) when no
+        with the best plan and the best proven bound (when column generation
+        stops before proving the LP bound, the best Lagrangian bound of its
+        LP rounds, :mod:`formulations.routes` (L3); ``nan`` only before the
+        first LP), or ``INFEASIBLE`` (empty routes) when no
         plan meets the hard commands; backend ``"colgen"``, formulation
         ``"routes"``; figures recomputed from the routes.  As for the exact
         MILP, ``objective`` leaves the soft constraints' penalties out (they
@@ -243,8 +245,10 @@ def colgen_plan(
         )
     else:
         msg = f"not proven: stopped in {stats['stopped'] or 'the proof'}"
-        if res.lp_bound is None:
+        if res.bound is None:
             msg += "; no bound yet"
+        elif res.lp_bound is None:  # column generation stopped before proving z_LP
+            msg += f"; Lagrangian bound of {stats['iterations']} LP rounds"
     plan = plan_from_routes(
         inst,
         named,
