@@ -19,6 +19,7 @@ import pytest
 from tasking.commands import (
     AddTask,
     Assign,
+    Command,
     CommandError,
     DeleteTask,
     ExcludeSequence,
@@ -491,3 +492,43 @@ def test_requirements_of_constraint_objects_need_an_instance() -> None:
         replace(d, instance=None).requirements()
     forbid: Any = CommandLog((Forbid(robots=("r0",), tasks=("a", "b")),)).resolve(base).requirements()[0]
     assert forbid.robots.dtype == np.int64 and forbid.tasks.dtype == np.int64
+
+
+def test_the_log_refuses_non_commands_and_shared_stamps_and_sorts_by_stamp() -> None:
+    f = Forbid(robots=("r0",), tasks=("a",))
+    with pytest.raises(CommandError) as exc:
+        CommandLog((f, "forbid r1"))  # type: ignore[arg-type]
+    assert str(exc.value) == "commands[1]: must be a Command, got str"
+    with pytest.raises(CommandError) as exc:
+        CommandLog((replace(f, stamp=3), replace(Resume(robot="r0"), stamp=3)))
+    assert str(exc.value) == "commands: two commands share a stamp"
+    later, first = replace(Resume(robot="r0"), stamp=1), replace(f, stamp=0)
+    assert CommandLog((later, first)).commands == (first, later)  # stamp 0 sorts before stamp 1
+
+
+def test_the_first_unknown_robot_of_several_is_named() -> None:
+    log = CommandLog((Forbid(robots=("r0", "zz", "yy"), tasks=("a",)),))
+    with pytest.raises(CommandError) as exc:
+        log.resolve(geo())
+    assert str(exc.value) == f"'{log.commands[0].label}': unknown robot 'zz'"
+
+
+def test_the_resolved_layers_are_read_only() -> None:
+    d = CommandLog((Forbid(robots=("r0",), tasks=("a",)), Prefer(tasks=("b",), factor=2.0))).resolve(geo())
+    p = d.pairs
+    for arr in (p.is_forbid, p.factor_of, p.task_type, p.task_win, p.task_forbid, p.type_win, p.type_forbid):
+        assert not arr.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        p.task_win[0] = 5
+
+
+@dataclass(frozen=True)
+class _Unnamed(Command):
+    """A command kind without a name and without a resolution rule."""
+
+    kind: ClassVar[str] = ""
+
+
+def test_a_kind_without_a_rule_is_named_by_its_class() -> None:
+    with pytest.raises(CommandError, match=r"kind '_Unnamed' has no resolution rule in the command log$"):
+        CommandLog((_Unnamed(),)).resolve(geo())
