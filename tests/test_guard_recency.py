@@ -232,13 +232,16 @@ def test_a_bad_value_names_the_edit() -> None:
 
 def test_unlock_some_or_all_fields() -> None:
     st = MissionState(
-        geo(), locks={"b": frozenset({"t_max", "revenue", "location"}), "c": frozenset({"t_max"})}
+        geo(),
+        locks={"b": frozenset({"t_max", "revenue", "location"}), "c": frozenset({"t_max"})},
+        deleted=frozenset({"x"}),
     )
     some = st.apply(UnlockTask(task="b", fields=("t_max", "revenue")))
     assert some.locks == {"b": frozenset({"location"}), "c": frozenset({"t_max"})}
     assert some.instance is st.instance and some.deleted == st.deleted
     every = st.apply(UnlockTask(task="b"))
     assert every.locks == {"b": frozenset(), "c": frozenset({"t_max"})}
+    assert every.deleted == frozenset({"x"})
     none = st.apply(UnlockTask(task="a", fields=("t_max",)))  # a task without locks
     assert none.locks["a"] == frozenset()
 
@@ -532,3 +535,41 @@ class _Unnamed(Command):
 def test_a_kind_without_a_rule_is_named_by_its_class() -> None:
     with pytest.raises(CommandError, match=r"kind '_Unnamed' has no resolution rule in the command log$"):
         CommandLog((_Unnamed(),)).resolve(geo())
+
+
+def test_a_forbid_of_done_tasks_only_forbids_nothing() -> None:
+    rest = Instance(robots=geo().robots, tasks=geo().tasks[1:], horizon=2)
+    for robots in (None, ("r0",)):
+        d = CommandLog((Forbid(robots=robots, tasks=("a",)),)).resolve(rest, done=("a",))
+        assert not d.forbidden.any() and d.lapsed == ()
+
+
+@dataclass(frozen=True)
+class _OneForm(Constraint):
+    """A user's constraint with one model form; its requirement groups the first and last task."""
+
+    kind: ClassVar[str] = "guard_one_form"
+    form: str = "milp"
+
+    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
+        return []
+
+    def forms(self) -> frozenset[str]:
+        return frozenset({"check", self.form})
+
+    def requirements(self, instance: Instance) -> list[Any]:
+        from formulations.requirements import GroupReq
+
+        return [GroupReq(self.label, tasks=(0, instance.m - 1))]
+
+
+def test_requirements_take_a_constraint_with_either_model_form_measured_on_the_instance_given() -> None:
+    base = geo()
+    for form in ("milp", "circuit"):
+        log = CommandLog((_OneForm(form=form),))
+        d = log.resolve(base)
+        (req,) = d.requirements()
+        assert req.tasks == (0, 2)  # type: ignore[attr-defined]
+        two = Instance(robots=base.robots, tasks=base.tasks[:2], horizon=2)
+        (req,) = d.requirements(two)
+        assert req.tasks == (0, 1)  # type: ignore[attr-defined]
