@@ -398,16 +398,16 @@ def test_soft_constraint_kinds_price_their_violation(method: str, seed: int) -> 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_a_conflicting_group_is_explained_or_priced_by_its_label(method: str) -> None:
-    """Group t0-t2 on one robot, with r0 forbidden t0 and r1 forbidden t1: no robot can take all three.
+    """Group t0-t2 on one robot, r0 forbidden t0 and t1, r1 forbidden t1 and t2: each robot can take one.
 
-    ``explain`` must name the group (its rows carry its label); ``slack`` must pay for it once
-    (one group row broken by one unit) and meet the forbids.
+    ``explain`` must name the group (its rows carry its label).  ``slack`` must pay one unit: giving
+    up the choice of a robot (5.33) costs 1, while a chosen robot two tasks short (5.32) would cost 2.
     """
     from tasking.commands import Forbid
 
     inst = instance(0)
     group = Group(tasks=("t0", "t1", "t2"))
-    cmds = [group, Forbid(robots=("r0",), tasks=("t0",)), Forbid(robots=("r1",), tasks=("t1",))]
+    cmds = [group, Forbid(robots=("r0",), tasks=("t0", "t1")), Forbid(robots=("r1",), tasks=("t1", "t2"))]
     explained = solve(inst, commands=cmds, method=method, on_infeasible="explain")
     assert explained.status is Status.INFEASIBLE
     assert explained.explanation == ("conflicting command: #0 group t0, t1, t2 (one robot takes 3)",)
@@ -415,4 +415,4 @@ def test_a_conflicting_group_is_explained_or_priced_by_its_label(method: str) ->
     assert priced.status is Status.OPTIMAL, priced.message
     assert [lab for lab, _ in priced.violated] == ["#0 group t0, t1, t2 (one robot takes 3)"]
     assert priced.violated[0][1] == pytest.approx(1.0)
-    assert "t0" not in priced.routes["r0"] and "t1" not in priced.routes["r1"]
+    assert not {"t0", "t1"} & set(priced.routes["r0"]) and not {"t1", "t2"} & set(priced.routes["r1"])
