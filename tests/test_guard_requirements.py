@@ -416,3 +416,14 @@ def test_a_conflicting_group_is_explained_or_priced_by_its_label(method: str) ->
     assert [lab for lab, _ in priced.violated] == ["#0 group t0, t1, t2 (one robot takes 3)"]
     assert priced.violated[0][1] == pytest.approx(1.0)
     assert not {"t0", "t1"} & set(priced.routes["r0"]) and not {"t1", "t2"} & set(priced.routes["r1"])
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_row_without_terms_is_a_constant_that_holds(method: str) -> None:
+    """A user's row with no terms (0 within [lo, hi]) adds nothing: the free optimum."""
+    inst = instance(1)
+    free, _ = brute(inst)
+    cmd = Rows(rows=(((), -1.0, 1.0),))
+    plan = solve(inst, commands=[cmd], method=method)
+    assert plan.method == method and plan.reason == "named by the caller", plan.reason
+    assert plan.status is Status.OPTIMAL and plan.objective == pytest.approx(free, abs=1e-5)
