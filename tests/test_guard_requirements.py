@@ -25,7 +25,7 @@ from test_guard_commands import Routes, all_routes, instance
 from formulations.requirements import LinearReq, Term
 from tasking import Instance, solve, validate
 from tasking.commands import Group
-from tasking.constraints import Constraint
+from tasking.constraints import Constraint, UnsupportedConstraintError
 from tasking.plan import Evaluation, Status, evaluate
 
 HAS_CPSAT = importlib.util.find_spec("ortools") is not None
@@ -427,3 +427,19 @@ def test_a_row_without_terms_is_a_constant_that_holds(method: str) -> None:
     plan = solve(inst, commands=[cmd], method=method)
     assert plan.method == method and plan.reason == "named by the caller", plan.reason
     assert plan.status is Status.OPTIMAL and plan.objective == pytest.approx(free, abs=1e-5)
+
+
+def test_a_requirement_without_forms_says_so() -> None:
+    """The base translations raise naming the label and the class; the planners refuse it first."""
+    from formulations.requirements import Requirement, RequirementFormError
+
+    @dataclass(frozen=True)
+    class Bare(Requirement):
+        pass
+
+    with pytest.raises(RequirementFormError, match=r"^g: Bare has no MILP form$"):
+        Bare("g").milp(None, None)  # type: ignore[arg-type]
+    with pytest.raises(RequirementFormError, match=r"^g: Bare has no CP-SAT circuit form$"):
+        Bare("g").circuit(None)  # type: ignore[arg-type]
+    with pytest.raises(UnsupportedConstraintError, match=r"Bare has no milp form"):
+        solve(instance(0), commands=[Given(req=Bare("g"))], method="exact/highs")
