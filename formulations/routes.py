@@ -182,14 +182,37 @@ first task and the best value over other first tasks; a move ``a -> b``
 continues from ``b`` with the latter when ``b``'s best first task is ``a``.
 An elementary route has no 2-cycle, so it stays in the relaxed set.
 
+(L6) An exact labelling (step 1) tightens :math:`L_i` as it goes.  After
+layer ``q``, with :math:`F_q` the least ``c`` of the kept labels of layers
+before ``q`` (routes ending there) and the kept labels ``l`` of layer ``q``,
+
+.. math::
+
+    L_i^{(q)} = \min\Bigl(F_q,\; \min_l \bigl(c_l + G_{p-q-1}(\text{node}_l,
+    \text{bucket}_l)\bigr),\; \mu_i - \epsilon\Bigr)
+    \le \min_{r \in R_i} \tilde c_r :
+
+every route either ends in a layer up to ``q`` or passes through a label of
+layer ``q``; a dominated label's routes cost no less than its dominator's
+(exact dominance), and a label the completion bound pruned (:math:`c + G -
+\mu_i > -\epsilon`) has only routes with :math:`\tilde c_r > \mu_i -
+\epsilon`.  A labelling stopped by the label limit, the time or after
+enough routes keeps the bound of its last full layer; a complete one gives
+:math:`\min(\min_r \tilde c_r, \mu_i - \epsilon)`.  The robot's :math:`L_i`
+in (L3) is the larger of (L4) and (L6).
+
 The bound is computed after every LP round of the exact rounds (their
-completion bounds are needed anyway) and, in the heuristic rounds, while
-it has taken at most ``_BOUND_SHARE`` of the time so far and the next one
-fits before the time limit (always after the first LP).  The best over the
-rounds is kept: a stop inside column generation reports it, and after it
-the bound is the larger of it and :math:`z_{LP}`.  No bound above the
-incumbent's objective is reported (an assertion; within 1e-6 relative it
-is rounding, capped at the objective).
+completion bounds are needed anyway, and their labellings give (L6)) and,
+in the heuristic rounds, while it has taken at most ``_BOUND_SHARE`` of the
+time so far and the next one fits before the time limit (always after the
+first LP).  With a time limit, once ``_CLOSE_SHARE`` of it is left, one
+*closing* exact round runs (a robot whose labelling exceeds the label
+limit keeps its partial (L6) and the round goes on to the next), then the
+heuristic rounds resume.  The best over the rounds is kept: a stop inside
+column generation reports it, and after it the bound is the larger of it
+and :math:`z_{LP}`.  No bound above the incumbent's objective is reported
+(an assertion; within 1e-6 relative it is rounding, capped at the
+objective).
 
 Dominance with rules (equal masks, so every mask-dependent charge and test
 of (C3)-(C5) is the same for both labels, and the same length, so (C2)'s
@@ -255,6 +278,7 @@ _FIRST_MIP_S = 10.0  # at most this long for the first MIP over the enumerated r
 _PAIR_CHUNK = 2_000_000  # label pairs compared at once by the three-criteria dominance
 _MAX_CUTS = 2_000  # most plans the final MIP cuts off (estimates) before it stops unproven
 _BOUND_SHARE = 0.1  # most share of the time the Lagrangian bound may take in the heuristic rounds
+_CLOSE_SHARE = 0.25  # the closing exact round (L6) starts when this share of the time limit is left
 
 
 @dataclass(frozen=True)
@@ -280,8 +304,9 @@ class RoutesResult:
     stats : dict
         Counts and seconds per phase (``columns``, ``iterations``,
         ``enumerated``, ``cg_s``, ``enum_s``, ``mip_s``, ``stopped``), the
-        best Lagrangian bound ``lagrangian`` and ``bound_s``, the seconds its
-        completion bounds took in the heuristic rounds.
+        best Lagrangian bound ``lagrangian``, ``bound_s``, the seconds its
+        completion bounds took in the heuristic rounds, and
+        ``closing_round``, the LP round of the closing exact round (L6).
     feasible : bool
         False when the hard route rules cannot all hold (then ``proven``,
         empty routes, ``objective`` and ``bound`` ``inf``).
@@ -636,6 +661,7 @@ class _Robot:
         self.cap = float(rules.cap[i]) + _LIMIT_TOL
         self.travel = rules.tracks_travel(i)
         self.soft_limits = any(w[i] for w, _, _ in rules.soft_cap) or any(w[i] for w, _, _ in rules.soft_end)
+        self.least = -math.inf  # the last exact labelling's lower bound (L6); -inf when it has none
 
     def extend(
         self,
@@ -790,6 +816,13 @@ class _Robot:
         found: list[tuple[int, IntArray]] = []
         n_found = 0
         limit = gap if mode == "enumerate" else -_EPS
+        # (L6) an exact labelling's running lower bound on every route's reduced cost without mu
+        progressive = mode == "exact" and bound is not None
+        self.least = -math.inf
+        if progressive and bound is not None:
+            self.least = min(float(bound[0][self.p, 0, 0]), mu - _EPS)
+        floor = math.inf  # the least reduced cost of the routes ending in the layers so far
+        rest = np.zeros(0)
         for q in range(self.p):
             if clock() > deadline:
                 raise _BudgetError("time limit")
@@ -799,9 +832,9 @@ class _Robot:
             if bound is not None:
                 G, origin, width = bound
                 k = np.clip(np.floor((done - origin) / width), 0, G.shape[2] - 1).astype(np.int64)
-                alive = nc + G[self.p - q - 1, b + 1, k] - mu <= limit + (
-                    _EPS if mode == "enumerate" else 0.0
-                )
+                rest = G[self.p - q - 1, b + 1, k]
+                alive = nc + rest - mu <= limit + (_EPS if mode == "enumerate" else 0.0)
+                rest = rest[alive]
                 li, b, done, nc, ntc, nmask, nx, npen = (
                     li[alive],
                     b[alive],
@@ -826,6 +859,10 @@ class _Robot:
                 keep = _pareto_equal_masks(nnode, done, g, nmask)
             node, t, c, tc, mask, parent = nnode[keep], done[keep], nc[keep], ntc[keep], nmask[keep], li[keep]
             x, pen = nx[keep], npen[keep]
+            if progressive:
+                front = float(np.min(c + rest[keep], initial=math.inf))  # every route through this layer
+                self.least = min(floor, front, mu - _EPS)
+                floor = min(floor, float(np.min(c, initial=math.inf)))
             layers.append((node, parent))
             costs_by_layer.append(tc)
             masks_by_layer.append(mask)
@@ -1385,12 +1422,11 @@ def solve_routes(
         duals: FloatArray, per: list[tuple[FloatArray, float, list[tuple[int, float]]]]
     ) -> list[Bounds]:
         """Every robot's completion bound under these duals; the Lagrangian bound (L3) recorded."""
-        nonlocal lagrangian
+        nonlocal bound_last
+        tb = clock()
         out = [rb.completion_bound(per[i][0]) for i, rb in enumerate(robots)]
-        lag = master.lagrangian_bound(duals, [float(G[data.horizon, 0, 0]) for G, _, _ in out])
-        if lagrangian is None or lag > lagrangian:
-            lagrangian = lag
-        stats["lagrangian"] = lagrangian
+        record(master.lagrangian_bound(duals, [float(G[data.horizon, 0, 0]) for G, _, _ in out]))
+        bound_last = clock() - tb
         return out
 
     # 1. column generation: heuristic rounds, then exact rounds until none is negative; the
@@ -1398,45 +1434,83 @@ def solve_routes(
     # _BOUND_SHARE of the time so far), so a stop before the LP is proven still has a bound
     modes = [*(("heuristic", k) for k in _HEURISTIC_KEEP), ("exact", 0)]
     level = 0
+    closed = False  # the closing exact round (L6) has run
+
+    def record(lag: float) -> None:
+        nonlocal lagrangian
+        if lagrangian is None or lag > lagrangian:
+            lagrangian = lag
+        stats["lagrangian"] = lagrangian
+
     try:
         while True:
+            if lagrangian is not None and clock() > deadline:  # (the first LP always runs)
+                raise _BudgetError("time limit")
             stats["iterations"] = int(stats["iterations"]) + 1
             z, duals = master.lp()
             per = priced(duals)
             mode, keep = modes[level]
+            # (L6) the closing round: once, in the last _CLOSE_SHARE of the time limit, an exact round
+            # whose labellings tighten the bound (a robot stopped by the label limit keeps its partial one)
+            closing = (
+                mode != "exact"
+                and not closed
+                and time_limit is not None
+                and clock() - t0 >= (1.0 - _CLOSE_SHARE) * time_limit
+            )
+            if closing:
+                closed = True
+                mode, keep = "exact", 0
+                stats["closing_round"] = int(stats["iterations"])
             added = 0
             bounds: list[Bounds | None]
+            least: list[float] = []  # per robot, the best lower bound (L4) or (L6) of this round
             if mode == "exact":
+                if lagrangian is not None and clock() + bound_last > deadline:  # no time for the round
+                    raise _BudgetError("time limit")
                 bounds = list(completion_bounds(duals, per))
+                least = [float(bd[0][data.horizon, 0, 0]) for bd in bounds if bd is not None]
             elif lagrangian is None or (
                 bound_s <= _BOUND_SHARE * ((now := clock()) - t0) and now + bound_last < deadline
             ):
-                tb = clock()
                 completion_bounds(duals, per)
-                bound_last = clock() - tb
                 bound_s += bound_last
                 bounds = [None] * n
             else:
                 bounds = [None] * n
+            failed = False
             for i, rb in enumerate(robots):
                 prof, mu, touch = per[i]
-                routes, costs = rb.label(
-                    prof,
-                    mu,
-                    mode=mode,
-                    per_node=keep,
-                    bound=bounds[i],
-                    touch=touch,
-                    max_labels=max_labels,
-                    deadline=deadline,
-                    clock=clock,
-                )
+                try:
+                    routes, costs = rb.label(
+                        prof,
+                        mu,
+                        mode=mode,
+                        per_node=keep,
+                        bound=bounds[i],
+                        touch=touch,
+                        max_labels=max_labels,
+                        deadline=deadline,
+                        clock=clock,
+                    )
+                except _BudgetError as stop:
+                    if least:
+                        least[i] = max(least[i], rb.least)
+                        record(master.lagrangian_bound(duals, least))
+                    if closing and "labels" in str(stop):
+                        failed = True
+                        continue
+                    raise
+                if least:
+                    least[i] = max(least[i], rb.least)
                 added += sum(master.add(i, r, float(cst)) for r, cst in zip(routes, costs, strict=True))
+            if least:
+                record(master.lagrangian_bound(duals, least))
             if added:
                 level = 0
-            elif mode == "exact":
+            elif mode == "exact" and not failed:
                 break
-            else:
+            elif not closing:
                 level += 1
     except _BudgetError as stop:
         stats["stopped"] = f"column generation: {stop}"

@@ -25,7 +25,16 @@ from hypothesis import strategies as st
 
 import tasking.planning.colgen as colgen_module
 from formulations.model import ProblemArrays
-from formulations.routes import _Master, _Robot, _Rules, route_cost, solve_routes
+from formulations.routes import (
+    _EPS,
+    _EXACT_STOP,
+    _BudgetError,
+    _Master,
+    _Robot,
+    _Rules,
+    route_cost,
+    solve_routes,
+)
 from tasking.commands import Assign, Command
 from tasking.commands.application import prepare
 from tasking.constraints import SameRobot
@@ -159,8 +168,35 @@ def check_lagrangian(instance: Instance, commands: list[Command], seed: int, noi
             exact_pushed = [least_reduced(master, pushed, i, routes[i]) for i in range(n)]
             assert master.lagrangian_bound(pushed, exact_pushed) <= z_lp + tolerance(z_lp), (row, push)
     for i in range(n):
-        G, _, _ = _Robot(arrays, i, rules).completion_bound(master.pricing(y, i, arrays.revenue)[0])
-        assert G[arrays.horizon, 0, 0] <= exact_y[i] + 1e-9 * max(1.0, abs(exact_y[i]))
+        rb = _Robot(arrays, i, rules)
+        prof, mu, touch = master.pricing(y, i, arrays.revenue)
+        G = rb.completion_bound(prof)
+        close = 1e-9 * max(1.0, abs(exact_y[i]))
+        assert G[0][arrays.horizon, 0, 0] <= exact_y[i] + close
+        # (L6): an exact labelling's running bound, complete or stopped by the label limit
+        # stopped by the label limit, or by the clock after each layer (two readings a layer)
+        for most, readings in [(1, math.inf), (2, math.inf), *((10**6, k + 0.5) for k in range(9))]:
+            try:
+                rb.label(
+                    prof,
+                    mu,
+                    mode="exact",
+                    bound=G,
+                    touch=touch,
+                    max_labels=most,
+                    deadline=readings,
+                    clock=ticking(),
+                )
+            except _BudgetError:
+                assert most < 10**6 or readings < math.inf
+            assert rb.least <= exact_y[i] + close, (most, readings, rb.least, exact_y[i])
+        negative = sum(
+            1
+            for seq, cost in routes[i]
+            if float(master.reduced_costs([master.column(i, seq, cost) or 0], y)[0]) < -_EPS
+        )
+        if negative < _EXACT_STOP:  # complete: the least reduced cost itself (or mu - eps above it)
+            assert rb.least == pytest.approx(min(exact_y[i], mu - _EPS), rel=1e-9, abs=1e-9)
     with pytest.raises(ValueError, match="<= 0"):
         master.lagrangian_bound(np.abs(y) + 1.0, exact_y)
 
