@@ -443,3 +443,76 @@ def test_a_requirement_without_forms_says_so() -> None:
         Bare("g").circuit(None)  # type: ignore[arg-type]
     with pytest.raises(UnsupportedConstraintError, match=r"Bare has no milp form"):
         solve(instance(0), commands=[Given(req=Bare("g"))], method="exact/highs")
+
+
+def _assign_cases(inst: Instance) -> list[tuple[str, Any, Ok]]:
+    """Assignments the free optimum breaks: a deadline it misses, a first slot, a robot it does not use."""
+    from test_guard_commands import _served_late
+
+    from tasking.commands import Assign
+
+    _, free = brute(inst)
+    out: list[tuple[str, Any, Ok]] = []
+    found = _served_late(inst, free, evaluate(inst, free))
+    if found is not None:
+        tid, rid, dl = found
+
+        def by(r: Routes, e: Evaluation, t: str = tid, dl: float = dl) -> bool:
+            return any(t in ts for ts in r.values()) and e.completion_times[t] <= dl + 1e-9
+
+        out.append(("deadline", Assign(task=tid, deadline=dl), by))
+    later = [(t, r) for r, ts in free.items() for t in ts[1:]]
+    if later:
+        tid, rid = later[0]
+
+        def first(r: Routes, e: Evaluation, t: str = tid, rid: str = rid) -> bool:
+            return t in r[rid][:1]
+
+        out.append(("within_first", Assign(task=tid, robot=rid, within_first=1), first))
+    owned = [(t, r) for r, ts in free.items() for t in ts]
+    if owned:
+        tid, rid = owned[0]
+        other = next(x.id for x in inst.robots if x.id != rid)
+
+        def moved(r: Routes, e: Evaluation, t: str = tid, o: str = other) -> bool:
+            return t in r[o]
+
+        out.append(("robot", Assign(task=tid, robot=other), moved))
+    return out
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_hard_assignments_bind_on_each_method(method: str, seed: int) -> None:
+    """`test_guard_commands.py` checks these with the default method; here each model by name."""
+    inst = instance(seed, m=4, p=3)
+    free, _ = brute(inst)
+    bound = 0
+    for _name, cmd, ok in _assign_cases(inst):
+        want, _ = brute(inst, ok)
+        if not want > free + 1e-6:
+            continue
+        bound += 1
+        solved_as(inst, cmd, method, want, ok)
+    assert bound >= 2
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_an_impossible_assignment_is_explained_or_priced(method: str) -> None:
+    """A deadline no robot can meet: ``explain`` names the assignment; ``slack`` pays the cheaper breach.
+
+    Leaving t0 out breaks the assignment row (5.26) by 1; doing it late breaks (5.28) by the
+    lateness (about 1.9 here): slack pays 1.
+    """
+    from tasking.commands import Assign
+
+    inst = instance(0)
+    earliest = float(inst.times[:, 0, 0].min())
+    cmd = Assign(task="t0", deadline=earliest / 2)
+    explained = solve(inst, commands=[cmd], method=method, on_infeasible="explain")
+    assert explained.explanation == (f"conflicting command: #0 assign t0 to any robot by t={earliest / 2:g}",)
+    priced = solve(inst, commands=[cmd], method=method, on_infeasible="slack")
+    assert priced.status in (Status.OPTIMAL, Status.FEASIBLE), priced.message
+    ((label, amount),) = priced.violated
+    assert label.startswith("#0 assign t0") and amount == pytest.approx(min(1.0, earliest / 2), abs=1e-6)
+    assert earliest / 2 > 1.0
