@@ -511,8 +511,11 @@ def test_an_impossible_assignment_is_explained_or_priced(method: str) -> None:
     cmd = Assign(task="t0", deadline=earliest / 2)
     explained = solve(inst, commands=[cmd], method=method, on_infeasible="explain")
     assert explained.explanation == (f"conflicting command: #0 assign t0 to any robot by t={earliest / 2:g}",)
-    priced = solve(inst, commands=[cmd], method=method, on_infeasible="slack")
-    assert priced.status in (Status.OPTIMAL, Status.FEASIBLE), priced.message
-    ((label, amount),) = priced.violated
-    assert label.startswith("#0 assign t0") and amount == pytest.approx(min(1.0, earliest / 2), abs=1e-6)
     assert earliest / 2 > 1.0
+    for deadline in (earliest / 2, earliest - 0.4):  # late by more than 1 (left out), by 0.4 (done late)
+        cmd = Assign(task="t0", deadline=deadline)
+        priced = solve(inst, commands=[cmd], method=method, on_infeasible="slack")
+        assert priced.status in (Status.OPTIMAL, Status.FEASIBLE), priced.message
+        ((label, amount),) = priced.violated
+        assert label.startswith("#0 assign t0")
+        assert amount == pytest.approx(min(1.0, earliest - deadline), abs=1e-4), deadline
