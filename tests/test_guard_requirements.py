@@ -229,6 +229,16 @@ def test_soft_linear_rows_price_their_violation(method: str) -> None:
         price = penalty * cmd.excess(plan.routes, got)
         assert got.objective + price == pytest.approx(best, abs=1e-5), penalty
         assert (price > 0) is (penalty < 1.0), penalty  # cheap: broken; dear: kept
+        # the broken rows are reported under the constraint's label, by the amount
+        want_violated = ((f"#0 {cmd.label}", cmd.excess(plan.routes, got)),) if price > 0 else ()
+        assert [lab for lab, _ in plan.violated] == [lab for lab, _ in want_violated]
+        for (_, amount), (_, excess) in zip(plan.violated, want_violated, strict=True):
+            assert amount == pytest.approx(excess, abs=1e-6)
+    # an impossible hard row is explained by the constraint's label
+    never = Rows(rows=(((("visit", t, 1.0, r, None),), 2.0, math.inf),))  # a visit is at most 1
+    explained = solve(inst, commands=[never], method=method, on_infeasible="explain")
+    assert explained.status is Status.INFEASIBLE
+    assert explained.explanation == (f"conflicting command: #0 {never.label}",)
 
 
 @pytest.mark.parametrize("method", METHODS)
