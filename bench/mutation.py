@@ -86,6 +86,7 @@ PRESETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "tests/test_guard_commands.py",
             "tests/test_guard_formulations.py",
             "tests/test_guard_requirements.py",  # GroupReq.milp, LinearReq, Term (were no-test)
+            "tests/test_guard_exact.py",  # symmetric(): identical robots with an assignment
             "tests/test_thesis_formulation.py",
         ),
     ),

@@ -153,3 +153,33 @@ def test_encode_sets_exactly_the_route_columns() -> None:
     assert (x[rest & integer] == 0.0).all() and np.isnan(x[rest & ~integer]).all()
     assert (rest & ~integer).any()  # continuous columns are there
     assert form.decode(data, model, x) == routes
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_an_assignment_to_one_of_identical_robots_frees_the_symmetry_rows(seed: int) -> None:
+    """Three twins, a task assigned to the last one: (X4) (earlier twins have no fewer tasks) must go."""
+    from tasking import solve as plan_solve
+    from tasking.commands import Assign
+    from tasking.plan import evaluate as score
+
+    inst = timed(600 + seed, twins=True, n=3, m=3)
+    cmd = Assign(task="t0", robot="r2")
+    plan = plan_solve(inst, commands=[cmd], method="exact/highs")
+    assert plan.method == "exact/highs" and plan.status is Status.OPTIMAL, plan.message
+    assert "t0" in plan.routes["r2"]
+    # brute force over the plans that give t0 to r2 (every plan of at most p tasks a robot)
+    import itertools
+
+    rids, tids = [r.id for r in inst.robots], [t.id for t in inst.tasks]
+    best = np.inf
+    for owner in itertools.product([None, *rids], repeat=len(tids)):
+        if owner[0] != "r2":
+            continue
+        mine = {r: [t for t, o in zip(tids, owner, strict=True) if o == r] for r in rids}
+        if any(len(ts) > inst.horizon for ts in mine.values()):
+            continue
+        for orders in itertools.product(*(itertools.permutations(mine[r]) for r in rids)):
+            ev = score(inst, dict(zip(rids, orders, strict=True)))
+            if not ev.violations:
+                best = min(best, ev.objective)
+    assert plan.objective == pytest.approx(best, rel=1e-6, abs=1e-5)
