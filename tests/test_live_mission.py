@@ -211,6 +211,23 @@ def test_ingested_events_take_the_same_path(sc):
         live.close()
 
 
+def test_an_event_dated_after_the_mission_time_waits_for_it(sc):
+    # it used to go into the event engine at once, ahead of the simulator's own events of the step:
+    # "task.started at 5.5 is before the clock 8"
+    live = mission(sc)
+    try:
+        live.advance(5.0)
+        assert live.ingest([Event("camera.snapshot", 8.0, "ext1", text="later")]) == 1
+        live.advance(6.0)
+        assert not any(e["type"] == "camera.snapshot" for e in live.events_json()["events"])
+        live.advance(20.0)
+        got = [e for e in live.events_json()["events"] if e["type"] == "camera.snapshot"]
+        assert [e["time"] for e in got] == [8.0]  # taken in at its own time, not stamped later
+        assert live.error is None and live.sim.time == pytest.approx(20.0)
+    finally:
+        live.close()
+
+
 def test_health_as_the_supervisor_knows_it(sc):
     live = mission(sc, faults=(RobotLost(time=3.0, robot="uav"),))
     try:

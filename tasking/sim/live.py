@@ -438,9 +438,10 @@ class LiveMission:
         They go through the same path as simulated events (tags, operators,
         policies, log, stream, and the runner's watch for the mission's own
         robots: a ``robot.stuck`` re-plans).  Events of other robots are
-        shown and logged only.  An event older than the mission clock when it
-        is processed is stamped with the clock (``params.reported_time`` keeps
-        its own time).
+        shown and logged only.  An event dated after the mission time waits
+        until the mission reaches its time (the mission stops there to take
+        it in).  An event older than the mission clock when it is processed is
+        stamped with the clock (``params.reported_time`` keeps its own time).
 
         Returns
         -------
@@ -537,7 +538,11 @@ class LiveMission:
         """Issue queued commands, events and policy answers (under the lock); whether any."""
         with self._inbox_lock:
             cmds, self._inbox_commands = self._inbox_commands, []
-            evs, self._inbox_events = self._inbox_events, []
+            # events dated after the mission time wait for it: pushed now, they would put the
+            # event clock ahead of the simulator's own events of the coming step
+            now = self.sim.time + _EPS
+            evs = [ev for ev in self._inbox_events if ev.time <= now]
+            self._inbox_events = [ev for ev in self._inbox_events if ev.time > now]
             answers, self._inbox_policy = self._inbox_policy, []
             acks, self._inbox_log = self._inbox_log, []
         ms = self.mission
@@ -868,6 +873,14 @@ class LiveMission:
                     continue
                 self._target = target
             t = self._target
+            held = self._next_held()
+            if held < t and held <= until + _EPS:  # an ingested event's time comes first
+                self.sim.run_until(held)
+                self._pull_events()
+                if self._apply_inbox():
+                    self._target = None
+                    self._pull_events()
+                continue
             if t <= until + _EPS:
                 self.sim.run_until(t)
                 self._target = None
@@ -890,6 +903,11 @@ class LiveMission:
             self._record_logs()
         else:
             self._maybe_snapshot()
+
+    def _next_held(self) -> float:
+        """The earliest time of an ingested event still waiting for the mission time (inf: none)."""
+        with self._inbox_lock:
+            return min((ev.time for ev in self._inbox_events), default=math.inf)
 
     def _fail(self, exc: Exception) -> None:
         """A step raised: stop with status ``error``, say why in an event and in the state."""
