@@ -57,20 +57,19 @@ def test_colgen_proves_the_brute_force_optimum_without_estimates(seed):
 def test_colgen_cut_short_after_column_generation_has_a_finite_bound():
     inst = generate("time_windows", 3, 12, 0)
     seen = set()
-    # a fake clock, one second per reading: reproducible limits; 350 stopped in the enumeration (with a
-    # bound) when this was written, 100 before any bound, 2000 after the proof
-    for limit in (100, 325, 350, 375, 2000):
+    # a fake clock, one second per reading: reproducible limits. Since the Lagrangian bound (issue 15)
+    # every stop after the first restricted-master LP has a bound, even at a limit of one reading;
+    # 2000 readings reach the proof
+    for limit in (1, 100, 325, 2000):
         ticks = count()
         plan = colgen_plan(inst, time_limit=limit, clock=lambda t=ticks: float(next(t)))
         assert validate(inst, plan) == []
         if plan.status is Status.OPTIMAL:
             seen.add("optimal")
             assert plan.bound == pytest.approx(plan.objective, rel=1e-9, abs=1e-6)
-        elif "no bound yet" in plan.message:
-            seen.add("no bound")
-            assert math.isnan(plan.bound)  # the only case without a bound, and it says so
         else:
             seen.add("bound")
-            assert plan.status is Status.FEASIBLE
+            assert plan.status is Status.FEASIBLE and "no bound yet" not in plan.message
             assert math.isfinite(plan.bound) and plan.bound <= plan.objective + 1e-9, plan.message
-    assert seen >= {"optimal", "no bound"}
+            assert "Lagrangian bound" in plan.message  # column generation was cut short each time
+    assert seen == {"optimal", "bound"}
