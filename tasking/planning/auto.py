@@ -10,7 +10,8 @@ measured benchmarks on the 2-core machine (``bench/results/``):
   circuit/CP-SAT in 0.9-15.5 s (exact/HiGHS up to 50 s); with time windows
   colgen proves 5/5 (6-42 s), circuit/CP-SAT 3/5 in 60 s;
 - ``solve_entry.md``: 5 x 50 without time windows: circuit/CP-SAT ends 60 s
-  within 0.2 % of its bound, colgen has no bound yet;
+  within 0.2 % of its bound; ``solve_entry_medium_tw_auto.md``: 5 x 50 with
+  time windows, colgen ends 60 s with its Lagrangian bound, gaps 0.3-21.5 %;
 - ``large.md``: at 10 x 100 and 20 x 200 with 10 s the portfolio (LNS + PyVRP)
   is the best plan; CP-SAT finds no plan of 10 x 30 in 2 s.
 """
