@@ -180,7 +180,14 @@ def _targets(part: str, rows: list[dict[str, Any]]) -> list[str]:
                 continue
             n_proven = sum(r["status"] == "optimal" for r in fam_rows)
             gaps = ", ".join(_fmt(r["gap"]) for r in fam_rows)
-            verdict = "PASS" if n_proven >= 4 else "FAIL (bound and gap reported)"
+            # the target: proven on 4 of 5 seeds, or else a valid plan with its bound and gap on every seed
+            reported = all(
+                r["valid"] is True and isinstance(r["gap"], float) and math.isfinite(r["gap"]) for r in fam_rows
+            )
+            if n_proven >= 4:
+                verdict = "PASS"
+            else:
+                verdict = "PASS (bound and gap reported)" if reported else "FAIL (a seed without bound or gap)"
             out.append(f"- **{verdict}** {fam} 5 x 50: proven {n_proven}/{len(fam_rows)}; gaps {gaps}")
     else:
         for size in sorted({r["case"].split("-")[1] for r in rows}):
