@@ -182,12 +182,17 @@ def _targets(part: str, rows: list[dict[str, Any]]) -> list[str]:
             gaps = ", ".join(_fmt(r["gap"]) for r in fam_rows)
             # the target: proven on 4 of 5 seeds, or else a valid plan with its bound and gap on every seed
             reported = all(
-                r["valid"] is True and isinstance(r["gap"], float) and math.isfinite(r["gap"]) for r in fam_rows
+                r["valid"] is True and isinstance(r["gap"], float) and math.isfinite(r["gap"])
+                for r in fam_rows
             )
             if n_proven >= 4:
                 verdict = "PASS"
+            elif len(fam_rows) < 5:
+                verdict = f"INCOMPLETE ({len(fam_rows)} of 5 seeds)"
+            elif reported:
+                verdict = "PASS (bound and gap reported)"
             else:
-                verdict = "PASS (bound and gap reported)" if reported else "FAIL (a seed without bound or gap)"
+                verdict = "FAIL (a seed without bound or gap)"
             out.append(f"- **{verdict}** {fam} 5 x 50: proven {n_proven}/{len(fam_rows)}; gaps {gaps}")
     else:
         for size in sorted({r["case"].split("-")[1] for r in rows}):
