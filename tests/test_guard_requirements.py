@@ -529,3 +529,41 @@ def test_an_impossible_assignment_is_explained_or_priced(method: str) -> None:
         ((label, amount),) = priced.violated
         assert label.startswith("#0 assign t0")
         assert amount == pytest.approx(min(1.0, earliest - deadline), abs=1e-4), deadline
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_a_precedence_on_a_task_left_out_binds_p1(method: str, seed: int) -> None:
+    """One task a robot (p = 1): ``after`` is scheduled by the free optimum, ``before`` is left out.
+
+    (P1) then forces a choice: drop ``after`` or schedule ``before`` too (with the wait); brute force
+    over the plans meeting that meaning gives the optimum.  The soft form pays 1 per breach of (P1).
+    """
+    from tasking.constraints import Precede
+
+    inst = instance(seed, m=4, p=1)
+    free, routes = brute(inst)
+    on = [t for ts in routes.values() for t in ts]
+    off = [t.id for t in inst.tasks if t.id not in on]
+    assert on and off
+    before, after = off[0], on[0]
+    prec = ((before, after, 0.0),)
+
+    def ok(r: Routes, e: Evaluation) -> bool:
+        return after not in e.completion_times or before in e.completion_times
+
+    best = math.inf
+    for rs in all_routes(inst):
+        ev = evaluate(inst, rs, precedences=prec)
+        if not ev.violations and ok(rs, ev):
+            best = min(best, ev.objective)
+    assert best > free + 1e-6
+    plan = solve(inst, commands=[Precede(before=before, after=after)], method=method)
+    assert plan.method == method and plan.reason == "named by the caller", plan.reason
+    routes_got = {r: tuple(ts) for r, ts in plan.routes.items()}
+    ev = evaluate(inst, routes_got, precedences=prec)
+    assert ok(routes_got, ev) and ev.objective == pytest.approx(best, abs=1e-5), routes_got
+    cheap = Precede(before=before, after=after, hard=False, penalty=0.001)
+    soft = solve(inst, commands=[cheap], method=method)
+    assert soft.status in (Status.OPTIMAL, Status.FEASIBLE)
+    assert [lab for lab, _ in soft.violated] == [f"#0 {cheap.label}"]  # cheap: broken, and said so
