@@ -497,3 +497,26 @@ def test_a_lag_the_scale_rounds_is_evaluated_with_its_own_value(lag: float) -> N
     assert plan.objective == pytest.approx(ev.objective, rel=1e-12, abs=1e-12)
     assert plan.bound <= plan.objective and plan.objective - plan.bound <= 1e-3  # the lag's rounding
     assert (plan.status is Status.OPTIMAL) == (plan.gap <= 1e-6)
+
+
+def test_the_time_limit_covers_the_translation_and_the_hint(monkeypatch: pytest.MonkeyPatch) -> None:
+    # CP-SAT searched for the whole limit after the hint's local search had taken up to a tenth of
+    # it: solve(time_limit=60) on 5 x 50 took 65 s. A fake clock in the backend, one second a reading.
+    import types
+
+    import tasking.planning.backends.cpsat as mod
+
+    ticks = iter(float(k) for k in range(1000))
+    monkeypatch.setattr(mod, "time", types.SimpleNamespace(perf_counter=lambda: next(ticks)))
+    limits: list[float | None] = []
+    real = mod._solver
+
+    def spy(options: SolveOptions, parameters: dict[str, object], time_limit: float | None = None) -> object:
+        limits.append(time_limit)
+        return real(options, parameters, time_limit)
+
+    monkeypatch.setattr(mod, "_solver", spy)
+    model = CircuitFormulation().build(load_instance(ROOT / "instances" / "two_rooms.json").arrays(3))
+    res = CpSatBackend().solve(model, replace(OPTS, time_limit=10.0))
+    assert res.status is Status.OPTIMAL
+    assert limits == [9.0]  # the reading before the search is one second after the call began

@@ -7,7 +7,8 @@ completion/idle/lateness equalities and the requirement rows, all in the
 integers the formulation scaled (its module docstring).  ``ortools`` is only
 imported inside the methods.
 
-Options map to CP-SAT parameters: ``time_limit`` -> ``max_time_in_seconds``,
+Options map to CP-SAT parameters: ``time_limit`` -> ``max_time_in_seconds``
+(less what the translation and the hint's local search took: the limit is the call's),
 ``mip_rel_gap`` -> ``relative_gap_limit``, ``threads`` -> ``num_workers``
 (default 1: with one worker and a fixed ``seed`` -> ``random_seed`` the
 search, its incumbents and the result are reproducible), ``verbose`` ->
@@ -422,6 +423,7 @@ class CpSatBackend:
         from ortools.sat.python import cp_model as cpm
 
         cm: CircuitModel = model  # narrowed, also inside the callback class
+        t_call = time.perf_counter()  # the limit covers the model's translation and hint too
         try:
             built = to_cp_model(cm)
             if start is None and self.auto_hint and cm.has_objective:
@@ -452,7 +454,10 @@ class CpSatBackend:
                 if guard.stop:
                     self.stop_search()
 
-        solver = _solver(options, self.parameters)
+        left = None
+        if options.time_limit is not None:  # what the translation and the hint's local search left
+            left = max(0.01 * options.time_limit, options.time_limit - (time.perf_counter() - t_call))
+        solver = _solver(options, self.parameters, left)
         t0 = time.perf_counter()
         try:
             code = solver.solve(built.model, _Incumbents() if callback is not None else None)
