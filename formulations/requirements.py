@@ -915,8 +915,29 @@ def touched_tasks(requirements: Sequence[Requirement], m: int) -> NDArray[np.boo
     """
     out = np.zeros(m, dtype=bool)
     for req in requirements:
-        out |= req.touched(m)
+        out |= _touched(req, m)
     return out
+
+
+def _touched(req: Requirement, m: int, n: int = 0) -> NDArray[np.bool_]:
+    """``req.touched(m)``; an index past the arrays is refused as the translations refuse it."""
+    try:
+        return req.touched(m)
+    except IndexError:
+        raise _out_of_range(req, n, m) from None
+
+
+def _blocked(req: Requirement, n: int, m: int) -> NDArray[np.bool_]:
+    """``req.blocked(n, m)``; an index past the arrays is refused as the translations refuse it."""
+    try:
+        return req.blocked(n, m)
+    except IndexError:
+        raise _out_of_range(req, n, m) from None
+
+
+def _out_of_range(req: Requirement, n: int, m: int) -> ValueError:
+    robots = f"robots 0..{n - 1}, " if n else ""
+    return ValueError(f"{req.label}: index out of range ({robots}tasks 0..{m - 1})")
 
 
 def precedence_arrays(requirements: Sequence[Requirement]) -> tuple[IntArray, IntArray, FloatArray]:
@@ -975,10 +996,10 @@ def dominant_tasks(
     skip = data.hard_deadline & np.isfinite(data.t_max)
     blocked = np.zeros((n, m), dtype=bool)
     for req in requirements:
-        mine = req.blocked(n, m)
+        mine = _blocked(req, n, m)
         blocked |= mine
         # a task a requirement only blocks for some robots is handled through ``able`` below
-        skip |= req.touched(m) & ~mine.any(axis=0)
+        skip |= _touched(req, m, n) & ~mine.any(axis=0)
     ends = (
         np.ones((n, m + 1), dtype=bool)
         if reach is None

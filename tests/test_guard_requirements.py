@@ -309,9 +309,10 @@ class Given(Constraint):
 def _bad(robot: int, task: int) -> list[tuple[Any, str]]:
     """Each requirement kind with ``robot``/``task`` as one index, and the error it must give.
 
-    ``"robot"``/``"task"``: the documented ``ValueError`` of the range check; ``"IndexError"``: a
-    task index past the end that the model's ``touched``/``blocked`` masks read before the range
-    check (a found defect: `CircuitFormulation.extend` documents a ``ValueError``).
+    ``"robot"``/``"task"``: the documented ``ValueError`` of the range check; ``"mask"``: a task
+    index past the end that the model's ``touched``/``blocked`` masks read before the range check,
+    refused there with the same ``ValueError`` naming the label (it was an ``IndexError``, against
+    what ``CircuitFormulation.extend`` documents).
     """
     from formulations.requirements import (
         AssignReq,
@@ -325,7 +326,7 @@ def _bad(robot: int, task: int) -> list[tuple[Any, str]]:
     )
 
     r, t, zero, one = np.array([robot]), np.array([task]), np.array([0]), np.array([1])
-    late = "IndexError" if task >= 0 else "task"  # a negative index wraps in the masks
+    late = "mask" if task >= 0 else "task"  # a negative index wraps in the masks
     return [
         (AssignReq("g", task=task, robots=(0,)), "task"),
         (AssignReq("g", task=0, robots=(robot,)), "robot"),
@@ -352,8 +353,9 @@ def test_the_circuit_model_refuses_an_index_out_of_range(robot: int, task: int) 
         # the model fails: the plan falls back to another method, or none is found
         said = plan.reason if plan.method != "circuit/cpsat" else plan.message
         assert plan.method != "circuit/cpsat" or plan.status is Status.NO_SOLUTION
-        if what == "IndexError":
-            assert "circuit/cpsat failed: IndexError: index 4 is out of bounds" in said, (req, said)
+        if what == "mask":
+            assert "circuit/cpsat failed: ValueError: g: index out of range (" in said, (req, said)
+            assert "tasks 0..3)" in said and "IndexError" not in said, (req, said)
         else:
             n = {"robot": 1, "task": 3}[what]
             assert said.endswith(f"circuit/cpsat failed: ValueError: g: {what} index out of range 0..{n}"), (
