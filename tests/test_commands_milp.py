@@ -375,3 +375,20 @@ def test_dominant_tasks_with_hard_commands_equal_brute_force(case):
         assert plan.objective == pytest.approx(best, abs=1e-5), backend
         assert validate(prep.instance, plan) == []
         assert prep.directives.violations(prep.instance, plan.routes) == []
+
+
+def test_a_command_that_cannot_hold_even_alone_is_refused_saying_so():
+    # a group of 3 tasks for one robot at p = 2: its minimal conflict is itself; the refusal
+    # read "conflicts with " and named nothing
+    inst = Instance(
+        robots=(Robot("r0"), Robot("r1")),
+        tasks=tuple(Task(f"t{j}", revenue=10.0) for j in range(3)),
+        costs=np.ones((2, 4, 3)),
+        horizon=2,
+    )
+    group = Group(tasks=("t0", "t1", "t2"))
+    plan = Planner(on_infeasible="reject").solve(inst, 2, [group])
+    assert plan.status is Status.OPTIMAL and validate(inst, plan) == []
+    assert plan.refused == (
+        "#0 group t0, t1, t2 (one robot takes 3): cannot be met on this instance, even alone",
+    )

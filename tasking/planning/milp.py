@@ -244,7 +244,7 @@ class Planner:
             )
         while cycle and self.on_infeasible == "reject":  # a cycle of orderings is a conflict by definition
             newest = max(cycle, key=lambda lab: _stamp_of(prep.directives, lab))
-            refused.append(f"{newest}: conflicts with {', '.join(c for c in cycle if c != newest)}")
+            refused.append(_refusal(newest, cycle))
             reqs = [r for r in reqs if r.label != newest]
             cycle = _cycle(prep, reqs)
         plan = self._solve_prepared(prep, horizon, reqs, callback, start)
@@ -260,7 +260,7 @@ class Planner:
             return replace(plan, explanation=words, lapsed=lapsed)
         while conflict:
             newest = max(conflict, key=lambda lab: _stamp_of(prep.directives, lab))
-            refused.append(f"{newest}: conflicts with {', '.join(c for c in conflict if c != newest)}")
+            refused.append(_refusal(newest, conflict))
             reqs = [r for r in reqs if r.label != newest]
             plan = self._solve_prepared(prep, horizon, reqs)
             if plan.status is not Status.INFEASIBLE:
@@ -379,6 +379,14 @@ class Planner:
             form.decode(data, model, res.x) if res.x is not None and res.status.has_plan else None,
             prec,
         )
+
+
+def _refusal(newest: str, conflict: Sequence[str]) -> str:
+    """Why ``newest`` is refused: the others of its minimal conflict, or that it cannot hold alone."""
+    others = [c for c in conflict if c != newest]
+    if not others:
+        return f"{newest}: cannot be met on this instance, even alone"
+    return f"{newest}: conflicts with {', '.join(others)}"
 
 
 def _plan_from(
