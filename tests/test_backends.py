@@ -608,3 +608,10 @@ def test_presolve_statistics(name: str) -> None:
         assert stats[1] is not None and stats[1] <= with_stats.model.cols
     else:
         assert stats == (None, None, None)
+
+
+def test_left_after_is_the_limit_less_what_was_spent_but_never_nothing() -> None:
+    assert SolveOptions(time_limit=10.0).left_after(2.5) == 7.5
+    assert SolveOptions(time_limit=10.0).left_after(0.0) == 10.0
+    assert SolveOptions(time_limit=10.0).left_after(12.0) == pytest.approx(0.1)  # 1 % of the limit, > 0
+    assert SolveOptions().left_after(5.0) is None  # no limit stays no limit

@@ -347,10 +347,8 @@ class Planner:
                 for r in instance.robots
             ]
             x0 = form.encode(data, model, idx_start)
-        options = self.options
-        if options.time_limit is not None:  # the limit is the whole solve's: the build took a part
-            spent = time.perf_counter() - t0
-            options = replace(options, time_limit=max(0.01 * options.time_limit, options.time_limit - spent))
+        # the limit is the whole solve's: the build took a part of it
+        options = replace(self.options, time_limit=self.options.left_after(time.perf_counter() - t0))
         res = backend.solve(model, options, callback=_Relay() if callback else None, start=x0)
         chosen = callback.chosen if isinstance(callback, SupervisedCallback) else None
         live = {r.label for r in reqs}  # a refused precedence no longer makes anyone wait

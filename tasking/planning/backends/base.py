@@ -76,6 +76,15 @@ class SolveOptions:
         if self.threads < 1:
             raise InputError(f"threads must be >= 1, got {self.threads!r}")
 
+    def left_after(self, spent: float) -> float | None:
+        """The time limit less ``spent`` seconds already used of it (at least 1 % of it; ``None``: no limit).
+
+        The limit is the whole call's: what a model's build or a hint took is not the search's.
+        """
+        if self.time_limit is None:
+            return None
+        return max(0.01 * self.time_limit, self.time_limit - spent)
+
 
 @dataclass(frozen=True)
 class SolverResult:

@@ -454,10 +454,8 @@ class CpSatBackend:
                 if guard.stop:
                     self.stop_search()
 
-        left = None
-        if options.time_limit is not None:  # what the translation and the hint's local search left
-            left = max(0.01 * options.time_limit, options.time_limit - (time.perf_counter() - t_call))
-        solver = _solver(options, self.parameters, left)
+        # what the translation and the hint's local search left of the limit
+        solver = _solver(options, self.parameters, options.left_after(time.perf_counter() - t_call))
         t0 = time.perf_counter()
         try:
             code = solver.solve(built.model, _Incumbents() if callback is not None else None)
