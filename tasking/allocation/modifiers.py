@@ -436,46 +436,59 @@ _BLOCK = 1 << 16  # cells per block of rows (512 kB of float64): the product is 
 def _scaled(C: FloatArray, pairs: PairDirectives, tasks: IntArray) -> tuple[FloatArray, FloatArray]:
     """Levels 3 and 4 of the pair layers: ``C`` times each pair's soft factor, ``inf`` where a forbid wins.
 
-    One pass over ``C``, row block by row block, with the check that every
-    cost is > 0 made on the product while it is in cache (the factors are
-    positive, so ``C * f > 0`` exactly when ``C > 0``, underflow aside, which
-    falls back to checking ``C``).  Rows the per-type layer touches (or with a
-    soft interrupt) read their factors from a (rows, column classes) table,
-    a column class being the task's type and the newest all-robot command on
-    it; the sparse pairs are corrected last.  The factor of a pair is formed
-    first and multiplied by the cost last, as the dense ``C * cost_factor``
-    did, so the results are the same to the bit.  Also returns
-    ``C[:, tasks]``, gathered while the rows are in cache.
+    One pass over ``C``, row block by row block: ``C`` times the per-task
+    factors, with the check that every cost is > 0 made on the product while
+    it is in cache (the factors are positive, so ``C * f > 0`` exactly when
+    ``C > 0``, underflow aside, which falls back to checking ``C``), and
+    ``C[:, tasks]`` gathered.  Then, still in cache, only the cells whose
+    factor is another are redone: for each (robot, type) entry of the
+    per-type layer, the tasks of that type whose per-task command is older
+    (a prefix of the type's tasks ordered by their per-task command; few
+    cells, as an all-robot command on a type is usually newer), and a row
+    with a soft interrupt whole.  The sparse pairs are corrected last.  The
+    factor of a pair is formed first and multiplied by the cost last, as the
+    dense ``C * cost_factor`` did, so the results are the same to the bit.
     """
     n, m = C.shape
     out = np.empty((n, m))
     task_costs = np.empty((n, tasks.size))
     # by log position + 1 (0: no command): a hard forbid makes the cost infinite
     lut = np.concatenate(([1.0], np.where(pairs.is_forbid, np.inf, pairs.factor_of)))
-    col = lut[pairs.task_win + 1]
-    s = pairs.soft_interrupt
-    special = (pairs.type_win >= 0).any(axis=1) | (s != 1.0)
-    table: FloatArray | None = None
-    if special.any():
-        nt = max(pairs.type_win.shape[1], 1)
-        key = (pairs.task_win.astype(np.int64) + 1) * nt + pairs.task_type
-        uniq, cls = np.unique(key, return_inverse=True)
-        c_win, c_type = uniq // nt - 1, uniq % nt
-        newest = np.maximum(c_win[None, :], pairs.type_win[:, c_type])
-        table = lut[newest + 1] * s[:, None]
-        buf = np.empty((max(1, _BLOCK // max(m, 1)), m))
+    tw, tt, s = pairs.task_win, pairs.task_type, pairs.soft_interrupt
+    col = lut[tw + 1]
+    # the tasks by (type, per-task command + 1): entry (r, t) of the per-type layer is newer than the
+    # per-task command exactly on by_cmd[lo:hi], the tasks of type t with a key below (t, type_win + 1)
+    span = pairs.is_forbid.size + 1
+    key = tt.astype(np.int64) * span + tw + 1
+    by_cmd = np.argsort(key, kind="stable")
+    r_e, t_e = np.nonzero(pairs.type_win >= 0)  # row-major: the entries come in row order
+    w_e = pairs.type_win[r_e, t_e].astype(np.int64)
+    lo = np.searchsorted(key, t_e * span, sorter=by_cmd)
+    hi = np.searchsorted(key, t_e * span + w_e + 1, sorter=by_cmd)
+    keep = hi > lo  # (a soft-interrupted row is redone whole after its entries)
+    rows_e, lo_e, hi_e, f_e = (x[keep].tolist() for x in (r_e, lo, hi, lut[w_e + 1]))
+    entries = list(zip(rows_e, lo_e, hi_e, f_e, strict=True))
+    soft = np.flatnonzero(s != 1.0).tolist()
+    e = k = 0
     step = max(1, _BLOCK // max(m, 1))
     for r0 in range(0, n, step):
         r1 = min(n, r0 + step)
         block = out[r0:r1]
-        if table is not None and special[r0:r1].any():
-            f = np.take(table[r0:r1], cls, axis=1, out=buf[: r1 - r0], mode="clip")  # cls is in range
-            np.multiply(C[r0:r1], f, out=block)
-        else:
-            np.multiply(C[r0:r1], col, out=block)
+        np.multiply(C[r0:r1], col, out=block)
         if block.size and not block.min() > 0:
             _check_positive(C)  # raises naming the cell, unless a product underflowed
         np.take(C[r0:r1], tasks, axis=1, out=task_costs[r0:r1])
+        while e < len(entries) and entries[e][0] < r1:
+            r, a, b, f = entries[e]
+            cols = by_cmd[a:b]
+            row = out[r]
+            row[cols] = C[r][cols] * f
+            e += 1
+        while k < len(soft) and soft[k] < r1:
+            r = soft[k]
+            newest = np.maximum(tw, pairs.type_win[r][tt])
+            np.multiply(C[r], lut[newest + 1] * s[r], out=out[r])
+            k += 1
     if pairs.pair_key.size:  # the sparse layer, where it holds the newest command
         i, j = np.divmod(pairs.pair_key, m)
         w = pairs.pair_win

@@ -873,25 +873,28 @@ class _Resolution:
         if self.assigns:
             # the newest hard forbid on every pair of the assigned tasks' columns, (n, tasks)
             tasks = _sorted_unique(np.array([j for _, _, j, _ in self.assigns], dtype=np.int64))
-            newest = _column_block(layers, tasks, forbid=True)
+            column = np.full(m, -1, dtype=np.int64)  # column of each assigned task in the block
+            column[tasks] = np.arange(tasks.size)
+            newest = _column_block(layers, tasks, column, forbid=True)
             sizes = [ri.size for _, _, _, ri in self.assigns]
             rows = np.concatenate([ri for _, _, _, ri in self.assigns])
             cols = np.repeat([j for _, _, j, _ in self.assigns], sizes)
             at = np.repeat([pos for pos, _, _, _ in self.assigns], sizes)
             # a newer forbid or interrupt replaced the assignment on the pair for good, even if a
             # still newer prefer or resume later lifted that forbid or interrupt
-            ok = (at > newest[rows, np.searchsorted(tasks, cols)]) & (at > self.int_ever[rows])
+            ok = (at > newest[rows, column[cols]]) & (at > self.int_ever[rows])
             held = rows[ok].tolist()
             owner = np.repeat(np.arange(len(sizes)), sizes)
             counts = np.bincount(owner[ok], minlength=len(sizes)).tolist()
             start = 0
-            for (_pos, c, j, _ri), count in zip(self.assigns, counts, strict=True):
+            for (pos, c, j, _ri), count in zip(self.assigns, counts, strict=True):
                 holds = tuple(held[start : start + count])
                 start += count
+                label = self.labels[pos]  # c.label, formatted once
                 if not holds:
-                    self.lapsed.append(f"{c.label}: overridden by a newer forbid or interrupt")
+                    self.lapsed.append(f"{label}: overridden by a newer forbid or interrupt")
                     continue
-                resolved.append(ResolvedAssign(j, holds, c.within_first, c.deadline, c.label))
+                resolved.append(ResolvedAssign(j, holds, c.within_first, c.deadline, label))
             if ok.any():
                 overrides.append(rows[ok] * m + cols[ok])
         if overrides:
@@ -947,8 +950,12 @@ class _Resolution:
         return keys[last], pos32[last], np.maximum.reduceat(forbids, first)
 
 
-def _column_block(pairs: PairDirectives, tasks: IntArray, *, forbid: bool) -> IntArray:
-    """Newest command (or hard forbid) on every pair ``(i, tasks[q])``, shape (n, len(tasks))."""
+def _column_block(pairs: PairDirectives, tasks: IntArray, column: IntArray, *, forbid: bool) -> IntArray:
+    """Newest command (or hard forbid) on every pair ``(i, tasks[q])``, shape (n, len(tasks)).
+
+    ``column`` (m,) is ``q`` for ``tasks[q]`` and ``-1`` for the other tasks (a lookup instead of
+    a binary search of every sparse pair).
+    """
     task, typ, sparse = (
         (pairs.task_forbid, pairs.type_forbid, pairs.pair_forbid)
         if forbid
@@ -957,8 +964,8 @@ def _column_block(pairs: PairDirectives, tasks: IntArray, *, forbid: bool) -> In
     out = np.maximum(typ[:, pairs.task_type[tasks]], task[tasks]).astype(np.int64)
     if pairs.pair_key.size and tasks.size:
         i, j = np.divmod(pairs.pair_key, pairs.m)
-        q = np.minimum(np.searchsorted(tasks, j), tasks.size - 1)
-        on = tasks[q] == j
+        q = column[j]
+        on = q >= 0
         i, q = i[on], q[on]
         out[i, q] = np.maximum(out[i, q], sparse[on])  # one entry per pair: no duplicates
     return out
