@@ -7,6 +7,9 @@ whole.  These tests put several types, per-task commands older and newer than th
 entries, and soft interrupts on the same rows, and compare with the dense oracle of
 ``tests/dense_reference.py`` to the bit, in every row blocking.  The factors are not powers of
 two, so a product formed in another order (cost times factor times interrupt) differs.
+
+Also the shortcut of the conflict search's matching (``_kuhn``: a task's lowest free robot
+without a search), against the dense reference's search alone.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import math
 from unittest import mock
 
 import numpy as np
+from dense_reference import _kuhn as dense_kuhn
 from dense_reference import modify_dense, resolve_dense
 from hypothesis import given
 from hypothesis import strategies as st
@@ -116,3 +120,20 @@ def _case(draw: st.DrawFn) -> _Case:
 def test_the_corrected_product_equals_the_dense_oracle(case: _Case) -> None:
     C, inst, commands = case
     _same_as_dense(C, inst, commands)
+
+
+@property_settings(max_examples=150)
+@given(
+    st.integers(1, 7).flatmap(
+        lambda nq: st.integers(1, 7).flatmap(
+            lambda n: st.lists(st.booleans(), min_size=nq * n, max_size=nq * n).map(
+                lambda bits: np.array(bits, dtype=bool).reshape(nq, n)
+            )
+        )
+    )
+)
+def test_the_matching_of_the_conflict_search_equals_the_dense_reference(zero: np.ndarray) -> None:
+    # _kuhn takes a task's lowest free robot without a search when it has one, and searches
+    # augmenting paths otherwise: the same matching as the search alone (the dense reference)
+    got, want = modifiers_module._kuhn(zero), dense_kuhn(zero)
+    assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))

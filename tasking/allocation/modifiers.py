@@ -313,17 +313,28 @@ def _kuhn(zero: BoolArray) -> tuple[IntArray, IntArray]:
     Deterministic (breadth-first augmenting paths, lowest indices first).
     """
     nq, n = zero.shape
-    adj = [np.flatnonzero(zero[k]).tolist() for k in range(nq)]
-    # Python lists: the search reads single entries, which numpy scalars make slow
+    # Python lists: the search reads single entries, which numpy scalars make slow; a task's robots
+    # are listed when a search first reaches it
+    adj: dict[int, list[int]] = {}
     robot_task = [-1] * n
     task_robot = [-1] * nq
+    free = np.ones(n, dtype=bool)
     for k in range(nq):
+        # the search's first level takes task k's lowest free robot when it has one (most tasks)
+        first = zero[k] & free
+        if first.any():
+            i = int(first.argmax())
+            robot_task[i], task_robot[k] = k, i
+            free[i] = False
+            continue
         parent: dict[int, int] = {}  # robot -> task it was reached from
         frontier = [k]
         end = -1
         while frontier and end < 0:
             nxt: list[int] = []
             for t in frontier:
+                if t not in adj:
+                    adj[t] = np.flatnonzero(zero[t]).tolist()
                 for i in adj[t]:
                     if i in parent:
                         continue
@@ -335,6 +346,8 @@ def _kuhn(zero: BoolArray) -> tuple[IntArray, IntArray]:
                 if end >= 0:
                     break
             frontier = nxt
+        if end >= 0:
+            free[end] = False
         while end >= 0:  # flip the augmenting path back to task k
             t = parent[end]
             prev = task_robot[t]
