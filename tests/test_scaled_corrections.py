@@ -83,6 +83,18 @@ def test_a_row_with_several_types_and_a_soft_interrupt_matches_the_dense_oracle(
     np.testing.assert_array_equal(got, want)
 
 
+def test_a_per_type_entry_at_log_position_zero_scales_the_tasks_without_a_per_task_command() -> None:
+    # position 0 is a valid entry (type_win >= 0, not > 0): t0 and t1 have no per-task command
+    C = np.array([[3.0, 5.0, 7.0], [2.0, 4.0, 6.0]])
+    inst = _instance(C, ["a", "a", "b"])
+    commands: list[Command] = [
+        Prefer(robots=("r0",), task_types=("a",), factor=1.3),
+        Prefer(tasks=("t1",), factor=0.7),
+    ]
+    want = np.array([[3.0 * 1.3, 5.0 * 0.7, 7.0], [2.0, 4.0 * 0.7, 6.0]])
+    np.testing.assert_array_equal(_same_as_dense(C, inst, commands), want)
+
+
 _Case = tuple[np.ndarray, Instance, list[Command]]
 
 
