@@ -149,3 +149,10 @@ def test_the_matching_of_the_conflict_search_equals_the_dense_reference(zero: np
     # augmenting paths otherwise: the same matching as the search alone (the dense reference)
     got, want = modifiers_module._kuhn(zero), dense_kuhn(zero)
     assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+
+
+def test_the_free_end_of_an_augmenting_path_is_not_taken_again() -> None:
+    # t0 takes r0; t1 (only r0) moves t0 to r1 by a search; t2 (only r1) then finds no free robot
+    zero = np.array([[True, True], [True, False], [False, True]])
+    task_robot, robot_task = modifiers_module._kuhn(zero)
+    assert task_robot.tolist() == [1, 0, -1] and robot_task.tolist() == [1, 0]
