@@ -577,6 +577,8 @@ def _reqs_broken_by(inst: Instance, free: Idx, ev: Evaluation) -> list[Requireme
         # two pairs: the one the optimum uses, and one more
         out.append(ForbidReq("fo", robots=_a(i, 1 - i), tasks=_a(j, spare)))
         out.append(AssignReq("as", task=j, robots=(1 - i,)))
+        # within the first p slots: no slot limit at all (no positions needed)
+        out.append(AssignReq("ap", task=j, robots=(1 - i,), within_first=inst.horizon))
     arcs = [(i, ts[k], ts[k + 1]) for i, ts in enumerate(free) for k in range(len(ts) - 1)]
     if arcs:
         i, a, b = arcs[0]
@@ -639,7 +641,7 @@ def test_the_cases_bind_on_every_kind() -> None:
             )
             if want > free_obj + 1e-6:
                 labels.add(req.label)
-    assert labels == {"fo", "as", "ex", "aw", "a2", "ad", "gr"}, labels
+    assert labels == {"fo", "as", "ap", "ex", "aw", "a2", "ad", "gr"}, labels
 
 
 @dataclass(frozen=True)
@@ -977,7 +979,7 @@ def test_a_route_limit_counts_infinite_entries_of_its_costs_as_free() -> None:
     data = inst.arrays()
     free = min(ev.objective for _, ev in plans)
     costs = np.full(data.K.shape, np.inf)
-    req = RouteLimitReq("rl", robots=(0, 1), max_cost=0.5, costs=costs)
+    req = RouteLimitReq("rl", robots=(0, 1), max_cost=0.0, costs=costs)
     plan = solve(inst, commands=[Given(req=req)], method="exact/highs")
     assert plan.status is Status.OPTIMAL and plan.objective == pytest.approx(free, abs=1e-6)
     if HAS_CPSAT:
@@ -993,10 +995,18 @@ def test_a_route_time_limit_with_slack_charges_no_idle_robot() -> None:
         plan = solve(inst, commands=[Given(req=req)], method=method)
         assert plan.method == method and plan.reason == "named by the caller", plan.reason
         assert plan.routes == {"r0": (), "r1": ()} and plan.violated == (), (method, plan.violated)
-    # the MILP form also takes a limit below zero (its route end is a free variable)
+    # a limit below zero (outside the commands' range, which is >= 0, but a requirement object takes
+    # it): the MILP form keeps the robot idle and charges nothing (its route end is a free variable;
+    # the circuit form's end starts at 0, so it would charge the idle robot: not asserted)
     req = RouteLimitReq("rt", robots=(0, 1), max_time=-1.0, slack=1e3)
     plan = solve(inst, commands=[Given(req=req)], method="exact/highs")
     assert plan.routes == {"r0": (), "r1": ()} and plan.violated == (), plan.violated
+    # hard, on one robot: r0 stays idle, r1 plans as if alone (no bound on the tasks r0 does not do)
+    hard = RouteLimitReq("rt", robots=(0,), max_time=-100.0)
+    plan = solve(inst, commands=[Given(req=hard)], method="exact/highs")
+    assert plan.method == "exact/highs" and plan.status is Status.OPTIMAL, plan.message
+    want = min(ev.objective for ix, ev in _plans(inst) if not ix[0])
+    assert plan.routes["r0"] == () and plan.objective == pytest.approx(want, abs=1e-6)
 
 
 def test_a_soft_precedence_with_a_long_lag_leaves_the_later_task_its_deadline() -> None:
