@@ -118,6 +118,7 @@ PRESETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "tests/test_pipeline_fast.py",
             "tests/test_guard_commands.py",
             "tests/test_guard_pipeline.py",
+            "tests/test_scaled_corrections.py",  # the per-type corrections of _scaled, _kuhn (issue 15)
         ),
     ),
 }
