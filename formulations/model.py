@@ -23,11 +23,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
+
+# scipy is imported by build() only: an Instance (and a peer's child process) needs none of it
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = ["Block", "BlockLookup", "MilpModel", "ModelBuilder", "ProblemArrays"]
 
@@ -410,6 +413,7 @@ class ModelBuilder:
 
     def build(self) -> MilpModel:
         """Assemble the CSR matrix and return the immutable model."""
+        import scipy.sparse as sp
 
         def cat(parts: list[Any], dtype: Any) -> Any:
             return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)

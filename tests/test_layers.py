@@ -93,6 +93,19 @@ def test_importing_the_package_imports_no_module_until_a_name_is_used(package):
     assert res.stdout.split("\n")[:2] == ["[]", "True"], res.stdout + res.stderr
 
 
+def test_a_peer_child_process_imports_no_scipy():
+    # the portfolio's peer child unpickles an Instance and runs PyVRP: scipy (a third of that
+    # process's start) is only needed where a MILP is built (ModelBuilder.build)
+    code = (
+        "import sys, tasking.planning.peers.pyvrp_peer\n"
+        "from tasking.planning.peers import solve_peer\n"
+        "from tasking.io import load_instance\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    assert res.stdout.split("\n")[0] == "[]", res.stdout + res.stderr
+
+
 @pytest.mark.parametrize("package", ["tasking", "tasking.events"])
 def test_every_public_name_resolves_and_is_listed(package):
     import importlib
