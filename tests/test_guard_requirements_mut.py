@@ -1214,3 +1214,33 @@ def test_a_circuit_route_limit_needs_costs_from_itself_or_the_index() -> None:
     (c0, v0, lo0, hi0), (c1, v1, lo1, hi1) = rows
     assert list(c0) == [10, 20] and list(v0) == [5, 2] and lo0 == -math.inf and hi0 == 12.0
     assert list(c1) == [11, 21] and list(v1) == [15, 0] and lo1 == -math.inf and hi1 == 12.0
+
+
+# ------------------------------------------------------------------- empty index sequences
+
+
+def test_requirements_given_empty_sequences() -> None:
+    """Empty tuples where index arrays go (the translations convert them): no pair, no robot."""
+    no_pairs: list[Requirement] = [
+        ForbidReq("f", robots=(), tasks=()),  # type: ignore[arg-type]
+        ExcludeReq("e", robots=(), a=(), b=()),  # type: ignore[arg-type]
+    ]
+    for req in no_pairs:
+        np.testing.assert_array_equal(req.blocked(2, 3), np.zeros((2, 3), dtype=bool))
+        np.testing.assert_array_equal(req.touched(3), np.zeros(3, dtype=bool))
+    inst = instance(0)
+    free = min(ev.objective for _, ev in _plans(inst))
+    for method in ("exact/highs", *(["circuit/cpsat"] if HAS_CPSAT else [])):
+        # an assignment to no robot cannot hold: explained by its label, or priced once with slack
+        nobody = AssignReq("nobody", task=0, robots=())
+        plan = solve(inst, commands=[Given(req=nobody)], method=method, on_infeasible="explain")
+        assert plan.method == method and plan.status is Status.INFEASIBLE, (method, plan.reason)
+        assert plan.explanation == ("conflicting command: nobody",), plan.explanation
+        soft = solve(inst, commands=[Given(req=_with_slack(nobody, 2.0))], method=method)
+        assert soft.method == method and soft.violated == (("nobody", 1.0),), (method, soft.violated)
+        assert soft.objective == pytest.approx(free, abs=1e-3)
+        # a route limit on no robot limits nothing
+        for limit in (RouteLimitReq("r", robots=(), max_cost=0.0), RouteLimitReq("r", robots=(), max_time=0.0)):
+            plan = solve(inst, commands=[Given(req=limit)], method=method)
+            assert plan.method == method and plan.reason == "named by the caller", plan.reason
+            assert plan.objective == pytest.approx(free, abs=1e-3), (method, limit)
