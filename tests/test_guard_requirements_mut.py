@@ -912,6 +912,12 @@ def _linear_cases(seed: int) -> list[tuple[str, Instance, Any]]:
             # an absent arc (a task after itself) adds nothing; the next term of its row still counts
             both = ((("arc", ts[0], 1.0, rid, ts[0]), ("visit", ts[0], 1.0, rid, None)), -math.inf, 0.0)
             out.append(("absent_arc", inst, Rows(rows=(both,))))
+            # an arc term in a timed block (every row of it counts 1/scale)
+            timed_arc = (
+                ((("completion", ts[0], 1.0, None, None),), -math.inf, 1e3),
+                ((("arc", ts[1], 1.0, rid, ts[0]),), -math.inf, 0.0),
+            )
+            out.append(("timed_arc", inst, Rows(rows=timed_arc)))
             break
     return out
 
@@ -929,7 +935,7 @@ def test_user_rows_of_every_form_bind_on_each_model(method: str, seed: int) -> N
         assert want > free + 1e-6, name
         names.add(name)
         solved_as(inst, cmd, method, want, ok)
-    assert {"timed_lo", "timed_visit", "absent_arc"} <= names
+    assert {"timed_lo", "timed_visit", "absent_arc", "timed_arc"} <= names
     assert any(n.startswith("arc_") for n in names)
 
 
@@ -1240,7 +1246,8 @@ def test_requirements_given_empty_sequences() -> None:
         assert soft.method == method and soft.violated == (("nobody", 1.0),), (method, soft.violated)
         assert soft.objective == pytest.approx(free, abs=1e-3)
         # a route limit on no robot limits nothing
-        for limit in (RouteLimitReq("r", robots=(), max_cost=0.0), RouteLimitReq("r", robots=(), max_time=0.0)):
+        limits = (RouteLimitReq("r", robots=(), max_cost=0.0), RouteLimitReq("r", robots=(), max_time=0.0))
+        for limit in limits:
             plan = solve(inst, commands=[Given(req=limit)], method=method)
             assert plan.method == method and plan.reason == "named by the caller", plan.reason
             assert plan.objective == pytest.approx(free, abs=1e-3), (method, limit)
