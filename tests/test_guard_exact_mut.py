@@ -165,6 +165,10 @@ def test_the_indicator_and_time_columns_have_the_documented_bounds() -> None:
     assert (lo[that] == 0).all() and (hi[that] == t_hi).all()
     np.testing.assert_array_equal(lo[tbar], data.t_min)
     np.testing.assert_array_equal(hi[tbar], np.maximum(t_hi, data.t_min))
+    late, wait = block(model, "l"), block(model, "w")
+    np.testing.assert_array_equal(hi[late], np.where(np.isfinite(data.t_max), INF, 0.0))
+    assert (lo[late] == 0).all() and (model.c[late] == data.alpha_late).all()
+    assert (lo[wait] == 0).all() and (hi[wait] == INF).all() and (model.c[wait] == data.alpha_idle).all()
     rlo, rhi = model.row_lo, model.row_hi
     e1 = block(model, "(E1)", rows=True)
     at_start = (np.arange(3 * 4) % 4 == 0).astype(float)  # e_i0 + sum_b f1_ib = 1, the others 0
@@ -245,11 +249,15 @@ def test_symmetry_rows_count_tasks_of_each_identical_pair(
 
 
 def test_robots_alike_in_costs_only_or_without_symmetry_breaking_get_no_symmetry_rows() -> None:
-    """Same costs but other times (another speed) is not identical; ``symmetry_breaking=False`` adds none."""
-    model, _, _ = x4_rows([(0.0, 1.0), (0.0, 2.0)])
-    assert "(X4)" not in names(model, rows=True)  # the times differ (speed), the costs do not
-    model, _, _ = x4_rows([(0.0, 1.0), (0.0, 1.0)], symmetry_breaking=False)
-    assert "(X4)" not in names(model, rows=True)
+    """Same costs but other times, or the reverse, is not identical; ``symmetry_breaking=False`` adds none."""
+    same = [[[1.0, 2.0], [1.0, 1.0], [2.0, 1.0]]] * 2
+    other = [same[0], [[2.0, 2.0], [1.0, 1.0], [2.0, 1.0]]]
+    for K, E in ((same, other), (other, same)):
+        data = explicit(K, E, revenue=[5.0, 5.0], horizon=2).arrays()
+        assert "(X4)" not in names(ExactFormulation().build(data), rows=True)
+    twins = explicit(same, same, revenue=[5.0, 5.0], horizon=2).arrays()
+    assert "(X4)" in names(ExactFormulation().build(twins), rows=True)
+    assert "(X4)" not in names(ExactFormulation(symmetry_breaking=False).build(twins), rows=True)
 
 
 def test_identical_robots_that_are_not_robot_zero_keep_the_optimum() -> None:
@@ -369,6 +377,12 @@ def test_fix_columns_fixes_forbidden_visits_only_when_asked() -> None:
     np.testing.assert_array_equal(f1_off, np.ones((2, 2)))
     f_on = on.col_hi[block(on, "f")].reshape(1, 2, 2, 2)
     assert f_on[0, 0, 0, 1] == 0.0 and off.col_hi[block(off, "f")].reshape(1, 2, 2, 2)[0, 0, 0, 1] == 1.0
+    assign = AssignReq("mine", task=0, robots=(1,))
+    on = ExactFormulation(dominance=False).build(data, [assign])
+    off = ExactFormulation(dominance=False, fix_columns=False).build(data, [assign])
+    np.testing.assert_array_equal(on.col_lo[block(on, "v")], [1.0, 0.0])  # the assigned task is scheduled
+    np.testing.assert_array_equal(off.col_lo[block(off, "v")], [0.0, 0.0])
+    np.testing.assert_array_equal(on.col_hi[block(on, "f1")].reshape(2, 2), [[0.0, 1.0], [1.0, 1.0]])
 
 
 def test_symmetric_requirements_keep_the_symmetry_rows() -> None:
@@ -449,6 +463,29 @@ def test_a_task_no_robot_can_reach_is_left_out_uncharged() -> None:
     K = [[[1.0, INF], [1.0, INF], [1.0, INF]], [[2.0, INF], [1.0, INF], [1.0, INF]]]
     inst = explicit(K, revenue=[5.0, 5.0], t_max=[INF, 1.0], horizon=2)
     assert check(inst) == pytest.approx(-4.0)
+
+
+def test_an_unused_arc_into_a_task_done_early_stays_slack() -> None:
+    """r0 does t0, t1 (done at 10); r1 does t2 at 1 (t_max 2). r0's unused arc t1 -> t2 must not delay t2."""
+    far = [50.0, 50.0, 50.0]
+    K = [
+        [[1.0, 50.0, 50.0], [50.0, 1.0, 50.0], [50.0, 50.0, 50.0], far],
+        [[50.0, 50.0, 1.0], far, far, far],
+    ]
+    E = [
+        [[5.0, 5.0, 5.0], [5.0, 5.0, 5.0], [5.0, 5.0, 5.0], [5.0, 5.0, 5.0]],
+        [[5.0, 5.0, 1.0], [5.0, 5.0, 5.0], [5.0, 5.0, 5.0], [5.0, 5.0, 5.0]],
+    ]
+    inst = explicit(K, E, revenue=[10.0, 10.0, 10.0], t_max=[INF, INF, 2.0], horizon=2, alpha_late=10.0)
+    assert check(inst) == pytest.approx(-27.0)
+
+
+def test_a_wait_is_charged_only_on_the_first_move_taken() -> None:
+    """t0 (t_min 3): r0 would arrive at 1 and wait, r1 arrives at 3; r0 cannot repeat t0 (no self-move)."""
+    K = [[[1.0, 9.0], [INF, 9.0], [9.0, INF]], [[1.0, 9.0], [9.0, 9.0], [9.0, INF]]]
+    E = [[[1.0, 1.0], [INF, 1.0], [1.0, INF]], [[3.0, 1.0], [1.0, 1.0], [1.0, INF]]]
+    inst = explicit(K, E, revenue=[10.0, 1.0], t_min=[3.0, 0.0], horizon=2, alpha_idle=1.0)
+    assert check(inst) == pytest.approx(-9.0)
 
 
 @pytest.mark.parametrize("seed", range(8))
