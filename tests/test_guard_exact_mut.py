@@ -307,6 +307,15 @@ def test_an_instance_without_tasks_or_without_possible_moves_plans_nothing() -> 
     assert plan.objective == pytest.approx(0.0)
 
 
+def test_a_route_time_limit_without_tasks_plans_nothing() -> None:
+    """The limit makes the model carry completion times, of no task: the index's time bound is 0."""
+    from tasking.constraints import RouteLimit
+
+    empty = Instance(robots=(Robot("r0", location=(0.0, 0.0)),), tasks=())
+    plan = plan_solve(empty, commands=[RouteLimit(max_time=5.0)], method="exact/highs")
+    assert plan.status is Status.OPTIMAL and plan.routes == {"r0": ()}
+
+
 @pytest.mark.parametrize(
     ("kw", "present"),
     [
