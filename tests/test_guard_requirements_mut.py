@@ -500,6 +500,10 @@ def test_circuit_rows_are_named_labelled_and_relaxed_as_documented(slack: float 
         assert len(slack_blocks) == (len(relaxed) if slack is not None else 0), lab
         for b, w in zip(mine, want, strict=True):
             rows = range(b.start - model.struct_rows, b.stop - model.struct_rows)
+            # an open side is -inf below and +inf above (the documented encoding), never the other
+            lo, hi = model.req_lo[list(rows)], model.req_hi[list(rows)]
+            assert (np.isfinite(lo) | np.isneginf(lo)).all(), lab
+            assert (np.isfinite(hi) | np.isposinf(hi)).all(), lab
             assert model.req_relax[list(rows)].tolist() == [w[3]] * len(rows), (lab, b.name)
             cols = model.req_slack_col[list(rows)]
             if slack is None or not w[3]:
@@ -1251,3 +1255,12 @@ def test_requirements_given_empty_sequences() -> None:
             plan = solve(inst, commands=[Given(req=limit)], method=method)
             assert plan.method == method and plan.reason == "named by the caller", plan.reason
             assert plan.objective == pytest.approx(free, abs=1e-3), (method, limit)
+
+
+def test_exclusions_of_unequal_lengths_are_refused_by_the_circuit_form() -> None:
+    from formulations.circuit import CircuitFormulation
+
+    data = _arrays()
+    bad = ExcludeReq("e", robots=_a(0, 1), a=_a(0), b=_a(1))
+    with pytest.raises(ValueError, match="zip"):
+        CircuitFormulation().build(data, [bad])
