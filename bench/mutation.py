@@ -98,6 +98,7 @@ PRESETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "tests/test_guard_commands.py",
             "tests/test_guard_requirements.py",
             "tests/test_guard_exact.py",  # timed instances (estimates, waits, X4), encode
+            "tests/test_guard_exact_mut.py",  # model structure, (E1)-(E4) binding, fix_columns, extend
         ),
     ),
     "command_log": (
