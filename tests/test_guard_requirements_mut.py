@@ -1127,6 +1127,17 @@ def test_the_circuit_model_is_exact_only_while_every_bound_is_on_its_grid() -> N
     ]
     for req, exact in cases:
         assert form.build(data, [req]).exact is exact, req
+    # tiny costs: the tolerance is 1e-9 of the largest entry, or of 1 solver unit when all are smaller
+    tiny = np.full(data.K.shape, 0.001 + 1.5e-12)  # 1.0000000015 units: off by more than 1e-9
+    assert form.build(data, [RouteLimitReq("r", robots=every, max_cost=3.0, costs=tiny)]).exact is False
+    # a robot without a possible move: its (R1) row is empty, and the model builds
+    stuck = _on_grid().arrays()
+    K0 = stuck.K.copy()
+    K0[0] = np.inf
+    from dataclasses import replace as _replace
+
+    stuck = _replace(stuck, K=K0)
+    assert form.build(stuck, [RouteLimitReq("r", robots=every, max_cost=3.0)]).exact
     # a matrix with infinite entries (free moves) stays exact
     K = np.full(data.K.shape, 2.0)
     K[0, 0, 1] = np.inf
