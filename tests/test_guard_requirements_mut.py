@@ -1127,6 +1127,11 @@ def test_the_circuit_model_is_exact_only_while_every_bound_is_on_its_grid() -> N
     ]
     for req, exact in cases:
         assert form.build(data, [req]).exact is exact, req
+    # at the tolerance itself (1e-9 solver units off 0) the bound is still exact; off by 1.5e-9 of one
+    # solver unit it is not (the tolerance is 1e-9 of the bound, or of 1 unit when it is smaller)
+    for t, exact in ((1e-12, True), (0.001 + 1.5e-12, False)):
+        assert form.build(data, [RouteLimitReq("r", robots=every, max_time=t)]).exact is exact, t
+        assert form.build(data, [AssignReq("a", task=0, robots=every, deadline=t)]).exact is exact, t
     # tiny costs: the tolerance is 1e-9 of the largest entry, or of 1 solver unit when all are smaller
     tiny = np.full(data.K.shape, 0.001 + 1.5e-12)  # 1.0000000015 units: off by more than 1e-9
     assert form.build(data, [RouteLimitReq("r", robots=every, max_cost=3.0, costs=tiny)]).exact is False
