@@ -352,6 +352,21 @@ def test_dominant_tasks_edge_cases() -> None:
     np.testing.assert_array_equal(dominant_tasks(waits), np.ones(m, dtype=bool))
     assert not dominant_tasks(replace(waits, t_min=np.full(m, 5.5))).any()
     assert dominant_tasks(replace(waits, t_min=np.full(m, 5.5), t_now=0.6)).all()
+    # a user's requirement that touches tasks 1 and 2 but blocks only (r0, t1): t1 stays a candidate
+    # (r0 is just not able: 1 x 2 < 4, so it is not dominant), t2 is skipped, t0 and t3 are dominant
+
+    @dataclass(frozen=True)
+    class Mixed(Requirement):
+        def touched(self, m: int) -> np.ndarray:
+            return _mask(m, 1, 2)
+
+        def blocked(self, n: int, m: int) -> np.ndarray:
+            out = np.zeros((n, m), dtype=bool)
+            out[0, 1] = True
+            return out
+
+    np.testing.assert_array_equal(dominant_tasks(base, [Mixed("x")]), _mask(m, 0, 3))
+    np.testing.assert_array_equal(dominant_tasks(replace(base, horizon=4), [Mixed("x")]), _mask(m, 0, 1, 3))
     # an index past the end is refused naming the label (robots and tasks)
     with pytest.raises(ValueError, match=r"^f: index out of range \(robots 0\.\.1, tasks 0\.\.3\)$"):
         dominant_tasks(base, [ForbidReq("f", robots=_a(0), tasks=_a(4))])
