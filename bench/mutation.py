@@ -88,6 +88,7 @@ PRESETS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
             "tests/test_guard_requirements.py",  # GroupReq.milp, LinearReq, Term (were no-test)
             "tests/test_guard_exact.py",  # symmetric(): identical robots with an assignment
             "tests/test_thesis_formulation.py",
+            "tests/test_guard_requirements_mut.py",  # hooks, dominant_tasks, row names, circuit grid
         ),
     ),
     "exact": (
