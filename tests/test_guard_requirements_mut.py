@@ -24,11 +24,12 @@ import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 import pytest
 from test_guard_commands import Routes, all_routes, instance
+from test_guard_requirements import Given  # hands the model one requirement object as it is
 
 from formulations.exact import ExactFormulation
 from formulations.model import ProblemArrays
@@ -50,7 +51,6 @@ from formulations.requirements import (
     touched_tasks,
 )
 from tasking import Instance, solve
-from tasking.constraints import Constraint
 from tasking.plan import Evaluation, Status, evaluate
 from tasking.planning.backends import SolveOptions, get_backend
 
@@ -661,20 +661,6 @@ def test_the_cases_bind_on_every_kind() -> None:
             if want > free_obj + 1e-6:
                 labels.add(req.label)
     assert labels == {"fo", "as", "ap", "ex", "aw", "a2", "ad", "gr"}, labels
-
-
-@dataclass(frozen=True)
-class Given(Constraint):
-    """A user's constraint that hands the model one requirement object as it is (its slack too)."""
-
-    kind: ClassVar[str] = "guard_given_mut"
-    req: Any = None
-
-    def check(self, instance: Instance, routes: Mapping[str, Sequence[str]], evaluation: Any) -> list[str]:
-        return []
-
-    def requirements(self, instance: Instance) -> list[Any]:
-        return [self.req]
 
 
 METHODS = [
