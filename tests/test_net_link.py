@@ -209,6 +209,37 @@ def test_a_restarted_robot_resends_from_its_outbox_file(tmp_path: object, local:
     assert len(s.agents["uav2"].outbox) == 0
 
 
+def test_a_restarted_robot_ignores_a_plan_resent_to_its_predecessor_and_says_hello(local: Setup) -> None:
+    """A plan the dead process never applied is resent under the robot's id; the new one must not
+    take it as its welcome (it would never say hello, and every state would be rejected)."""
+    s = local
+    assert s.pump(20, until=lambda: _hello_done(s))
+    link = s.link.robots["uav1"]
+    old = s.agents.pop("uav1")
+    old.close()  # killed: the plan below is never applied
+    task = s.sc.world.tasks[0]
+    s.link.send_plan("uav1", (task.id,), [task])
+    assert s.bus is not None
+    new = RobotAgent(
+        InProcessTransport(s.bus),
+        SimRobotSource(s.sc.world, "uav1", config=s.sc.config),
+        mission="two_rooms",
+        robot="uav1",
+        key="mission-key-1",
+        wall=s.wall,
+    )
+    before = len(s.link.rejected)
+    s.wall.t += s.link.resend_after
+    s.link.tick()  # the resend reaches the new process before its first step (and first hello)
+    assert new.misaddressed == 0
+    s.agents["uav1"] = new
+    assert s.pump(200, until=lambda: link.session == new.session and new._welcomed)
+    assert new.misaddressed >= 1  # the resend for the dead process reached the new one ...
+    assert new.plan_seq == 0  # ... which did not run a route it was never given
+    assert not [w for w in s.link.rejected[before:] if "not announced by a hello" in w]
+    assert link.state_seq >= 1  # and its states are taken
+
+
 def _forge(
     s: Setup, robot: str, kind: str, body: dict[str, object], seq: int, inc: str, signer: str | None
 ) -> None:
@@ -254,7 +285,7 @@ def test_bad_messages_are_rejected_and_logged_never_raised(local: Setup) -> None
     s.bus.publish(
         key,
         encode(
-            Envelope("two_rooms", "uav1", "plan", 9, {"seq": 9, "route": "19"}, "", 0.0),
+            Envelope("two_rooms", "uav1", "plan", 9, {"seq": 9, "route": "19", "to": a.session}, "", 0.0),
             key,
             robot_secret("mission-key-1", "uav1"),
         ),

@@ -561,7 +561,10 @@ class SupervisorLink:
     # ------------------------------------------------------------------ sending
 
     def _send(self, robot: str, kind: str, body: Mapping[str, Any], seq: int = 0) -> None:
+        # addressed to the robot process that said hello: a restarted process (same key, new
+        # session) must not take a resend meant for its predecessor as its welcome or its route
         key = robot_key(self.mission, robot, kind)
+        body = {**body, "to": self.robots[robot].session}
         env = Envelope(self.mission, robot, kind, seq, body, "", _time.time())
         self._outgoing.append((key, encode(env, key, self._secrets.get(robot))))
 

@@ -20,6 +20,10 @@ Every payload is one JSON object, the *envelope*::
 
 ``body`` is the JSON of an event file's event (``events``), of a policies
 file plus ``version`` (``policies``), of task definitions (``plan``).
+Every supervisor -> robot body also holds ``to``, the session (``inc``) of
+the robot process it is for, as announced by that process's hello: a robot
+ignores what was meant for an earlier process under its id (a resent plan
+or ack after a restart), so it keeps saying hello until it is answered.
 ``seq`` counts per robot, incarnation and kind; events are numbered without
 gaps (the supervisor takes only the next one and acknowledges cumulatively).
 With a mission key, ``mac`` is HMAC-SHA256 over the canonical JSON of the

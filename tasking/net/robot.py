@@ -311,6 +311,7 @@ class RobotAgent:
         self._next_sol = 0.0
         self._changed = True
         self.rejected: list[str] = []
+        self.misaddressed = 0  # supervisor messages addressed to another session of this robot
         self.sent_events = 0
         self.sent_bytes = 0
         self.suppressed = 0
@@ -507,6 +508,9 @@ class RobotAgent:
                 self._supervisor = env.inc  # a (new) supervisor: announce ourselves to it
                 self._welcomed = False
                 self._last_hello = -math.inf
+        elif b.get("to") != self.session:
+            # for an earlier process of this robot (or sent before our hello): not ours to apply
+            self.misaddressed += 1
         elif env.kind == "ack":
             self._welcomed = True
             ours = b.get("inc") == self.outbox.incarnation and isinstance(b.get("upto"), int)
@@ -540,7 +544,7 @@ class RobotAgent:
             qid = b.get("id")
             if isinstance(qid, int) and qid in self._open_queries:
                 del self._open_queries[qid]
-                self.answers[qid] = dict(b)
+                self.answers[qid] = {k: v for k, v in b.items() if k != "to"}
 
     def run(self, stop: threading.Event, tick: float = 0.02) -> None:
         """Step every ``tick`` wall seconds until ``stop`` is set."""
