@@ -323,3 +323,47 @@ def test_a_robot_query_reaches_the_query_manager_and_its_answer_comes_back(setup
     )
     setup.pump(5)
     assert not qm.pending() and len(setup.link.robots["uav2"].asked) == 1
+
+
+def test_a_restarted_robot_gets_answers_to_its_own_questions_not_its_predecessors(local: Setup) -> None:
+    """Query ids count from 1 in every process: the old ones are withdrawn and forgotten at the hello."""
+    from tasking.queries.manager import QueryManager
+    from tasking.queries.modes import ModePolicy
+
+    s = local
+    qm = QueryManager(ModePolicy(), t_veto=10.0, rng=0)
+    s.link.ask, s.link.withdraw = qm.ask, qm.withdraw
+    assert s.pump(20, until=lambda: _hello_done(s))
+    old = s.agents["uav2"]
+    opts = ["victim", "false_positive"]
+    q1 = old.ask("rescue.object.recognize", "old question 1", opts, suggestion="victim")
+    q2 = old.ask("rescue.object.recognize", "old question 2", opts, suggestion="victim")
+    assert s.pump(40, until=lambda: len(qm.pending()) == 2)
+    first, second = sorted(qm.pending(), key=lambda p: p.query.description)
+    assert first.query.description == "old question 1"
+    qm.answer(first.id, "false_positive")
+    assert s.pump(40, until=lambda: q1 in old.answers)
+    old.close()  # killed with question 2 open
+    assert s.bus is not None
+    new = RobotAgent(
+        InProcessTransport(s.bus),
+        SimRobotSource(s.sc.world, "uav2", config=s.sc.config),
+        mission="two_rooms",
+        robot="uav2",
+        key="mission-key-1",
+        wall=s.wall,
+    )
+    s.agents["uav2"] = new
+    link = s.link.robots["uav2"]
+    assert s.pump(40, until=lambda: link.session == new.session and new._welcomed)
+    assert not qm.pending() and link.asked == {}  # question 2 withdrawn: its querist is gone
+    assert qm.handle(second.id).withdrawn
+    n1 = new.ask("rescue.object.recognize", "new question 1", opts, suggestion="victim")
+    assert n1 == q1 and q2 == 2  # the same ids again
+    assert s.pump(40, until=lambda: bool(qm.pending()))
+    (p,) = qm.pending()
+    assert p.query.description == "new question 1"  # a new question, not a resend of the old one
+    assert n1 not in new.answers  # and the old answer was not handed to it
+    qm.answer(p.id, "victim")
+    assert s.pump(40, until=lambda: n1 in new.answers)
+    assert new.answers[n1]["answer"] == "victim"

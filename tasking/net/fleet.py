@@ -25,6 +25,7 @@ messages are counted and logged (``rejected``), never raised.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import threading
@@ -373,6 +374,7 @@ class SupervisorLink:
         self.session = uuid.uuid4().hex[:12]  # robots say hello again to a new supervisor
         self._outgoing: list[tuple[str, bytes]] = []
         self.ask: Callable[[Any], Any] | None = None  # opens a robot's query (set by connect_mission)
+        self.withdraw: Callable[[int], Any] | None = None  # withdraws one by its manager's id
 
     @property
     def lost_after(self) -> float:
@@ -462,10 +464,26 @@ class SupervisorLink:
             link.policies_version = None
             # the new process knows no route: nothing to resend; the next re-plan gives it work
             link.route, link.plan_tasks, link.plan_pending = (), [], False
+            self._forget_queries(link)
             self.fleet.queue_reset(link.robot)
         link.event_inc = inc
         link.expected.setdefault(inc, 1)
         self._ack(link)  # the next tick answers, with the policies the robot does not run yet
+
+    def _forget_queries(self, link: RobotLink) -> None:
+        """The questions of a process that is gone: withdrawn if still open, their ids freed.
+
+        The new process numbers its queries from 1 again; a kept id would take its first
+        question for a resend of the old one, or give it the old one's answer.
+        """
+        from tasking.queries.errors import QueryClosedError
+
+        for handle in link.asked.values():
+            if self.withdraw is not None and not handle.done():
+                with contextlib.suppress(QueryClosedError):  # answered meanwhile: nobody to tell
+                    self.withdraw(handle.id)
+        link.asked.clear()
+        link.answered.clear()
 
     def _event(self, link: RobotLink, env: Envelope) -> None:
         if link.event_inc is None or env.inc != link.event_inc:
@@ -721,6 +739,7 @@ def connect_mission(mission: Any, link: SupervisorLink) -> Callable[[], None]:
 
     link.clock = clock
     link.ask = mission.queries.ask  # a robot's questions go to the mission's query manager
+    link.withdraw = mission.queries.withdraw
     link.set_policies(mission.policies_version, mission.policies.to_set(mission.name))
 
     def on_change(kind: str, data: Any) -> None:
