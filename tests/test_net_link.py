@@ -52,6 +52,20 @@ class Setup:
     bus: InProcessBus | None
     transports: list[Transport]
     mission_time: list[float]
+    key: str | None = None
+
+    def new_process(self, robot: str, outbox: Outbox | None = None) -> RobotAgent:
+        """A new agent process for ``robot`` on the in-process bus (the caller swaps it in)."""
+        assert self.bus is not None
+        return RobotAgent(
+            InProcessTransport(self.bus),
+            SimRobotSource(self.sc.world, robot, config=self.sc.config),
+            mission=self.sc.name,
+            robot=robot,
+            key=self.key,
+            outbox=outbox,
+            wall=self.wall,
+        )
 
     def pump(self, rounds: int = 1, dt: float = 0.05, until: Callable[[], bool] | None = None) -> bool:
         """Step link and agents ``rounds`` times (real transports: bounded until ``until``)."""
@@ -94,7 +108,7 @@ def _setup(transport: str, key: str | None = None) -> Setup:
         )
         for r, t in zip(sc.world.robots, ends, strict=True)
     }
-    return Setup(sc, link, agents, wall, bus, [sup, *ends], mt)
+    return Setup(sc, link, agents, wall, bus, [sup, *ends], mt, key)
 
 
 @pytest.fixture(params=["inprocess", "zenoh"])
@@ -194,16 +208,7 @@ def test_a_restarted_robot_resends_from_its_outbox_file(tmp_path: object, local:
     box.close()
     old = s.agents["uav2"]
     old.close()
-    assert s.bus is not None
-    s.agents["uav2"] = RobotAgent(
-        InProcessTransport(s.bus),
-        SimRobotSource(s.sc.world, "uav2", config=s.sc.config),
-        mission="two_rooms",
-        robot="uav2",
-        key="mission-key-1",
-        outbox=Outbox(path, robot="uav2", mission="two_rooms"),
-        wall=s.wall,
-    )
+    s.agents["uav2"] = s.new_process("uav2", Outbox(path, robot="uav2", mission="two_rooms"))
     assert s.pump(40, until=lambda: s.link.robots["uav2"].received == 3)
     s.pump(5)
     assert len(s.agents["uav2"].outbox) == 0
@@ -219,15 +224,7 @@ def test_a_restarted_robot_ignores_a_plan_resent_to_its_predecessor_and_says_hel
     old.close()  # killed: the plan below is never applied
     task = s.sc.world.tasks[0]
     s.link.send_plan("uav1", (task.id,), [task])
-    assert s.bus is not None
-    new = RobotAgent(
-        InProcessTransport(s.bus),
-        SimRobotSource(s.sc.world, "uav1", config=s.sc.config),
-        mission="two_rooms",
-        robot="uav1",
-        key="mission-key-1",
-        wall=s.wall,
-    )
+    new = s.new_process("uav1")
     before = len(s.link.rejected)
     s.wall.t += s.link.resend_after
     s.link.tick()  # the resend reaches the new process before its first step (and first hello)
@@ -344,15 +341,7 @@ def test_a_restarted_robot_gets_answers_to_its_own_questions_not_its_predecessor
     qm.answer(first.id, "false_positive")
     assert s.pump(40, until=lambda: q1 in old.answers)
     old.close()  # killed with question 2 open
-    assert s.bus is not None
-    new = RobotAgent(
-        InProcessTransport(s.bus),
-        SimRobotSource(s.sc.world, "uav2", config=s.sc.config),
-        mission="two_rooms",
-        robot="uav2",
-        key="mission-key-1",
-        wall=s.wall,
-    )
+    new = s.new_process("uav2")
     s.agents["uav2"] = new
     link = s.link.robots["uav2"]
     assert s.pump(40, until=lambda: link.session == new.session and new._welcomed)
